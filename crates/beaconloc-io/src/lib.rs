@@ -1,2 +1,45 @@
-//! Scenario folders (../shared/dataset-format.md): read and write.
+//! # beaconloc-io: scenario folders
+//!
+//! Reads and writes the scenario folder format version 1
+//! (`/work/shared/dataset-format.md`) into and from [`beaconloc::Scenario`].
+//!
+//! - `beacons.csv` is required; every other file is optional and an absent
+//!   one gives an empty series.
+//! - Columns may come in any order; unknown columns are ignored (and listed
+//!   in the [`LoadReport`]). Fields are trimmed; an empty optional field is
+//!   `None`. A UTF-8 byte order mark at the start is accepted.
+//! - Numbers must be finite: `nan`, `inf`, `1e999` are refused with
+//!   [`IoError::NonFinite`]. Every error names the file, the line (1-based,
+//!   the header is line 1, as a text editor shows it) and the column.
+//! - Rows for beacons that are not in `beacons.csv` (in `rssi.csv`,
+//!   `calibration.csv`, `fingerprints.csv`) are skipped and counted per file
+//!   and per id in [`LoadReport::unknown_beacon_rows`].
+//! - Time order: in `rssi.csv`, `odom.csv` and `truth.csv`, out-of-order
+//!   rows are accepted, sorted stably by time, and counted (a row is out of
+//!   order when its `t` is earlier than that of some row above it) in
+//!   [`LoadReport::out_of_order_rows`]. Negative times are fine.
+//! - Writers print each number as the shortest text that parses back to the
+//!   same `f64` ([`format_f64`]), so write-then-read gives back the same
+//!   scenario, and write each file to `NAME.tmp` before renaming it over
+//!   `NAME`, so a crash never leaves a half-written file.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! let (scenario, report) = beaconloc_io::read_scenario(Path::new("scenarios/s1"))?;
+//! eprintln!("{report}");
+//! beaconloc_io::write_scenario(Path::new("/tmp/copy"), &scenario)?;
+//! # Ok::<(), beaconloc_io::IoError>(())
+//! ```
 #![deny(missing_docs)]
+
+mod error;
+mod read;
+mod report;
+mod write;
+
+pub use error::IoError;
+pub use read::{
+    read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_truth,
+};
+pub use report::LoadReport;
+pub use write::{format_f64, write_beacons, write_poses, write_scenario};
