@@ -148,8 +148,8 @@ fn csv_error(path: &Path, names: &[String], e: csv::Error) -> IoError {
         csv::ErrorKind::UnequalLengths { pos, expected_len, len } => IoError::FieldCount {
             path: path.to_path_buf(),
             line: pos.map_or(line, |p| p.line()),
-            expected: expected_len as usize,
-            found: len as usize,
+            expected: usize::try_from(expected_len).unwrap_or(usize::MAX),
+            found: usize::try_from(len).unwrap_or(usize::MAX),
         },
         other => IoError::Parse {
             path: path.to_path_buf(),
