@@ -1,7 +1,7 @@
 //! # beaconloc-io: scenario folders
 //!
 //! Reads and writes the scenario folder format version 1
-//! (`/work/shared/dataset-format.md`) into and from [`beaconloc::Scenario`].
+//! (`dataset-format.md`, shared with the project) into and from [`beaconloc::Scenario`].
 //!
 //! - `beacons.csv` is required; every other file is optional and an absent
 //!   one gives an empty series.

@@ -281,7 +281,7 @@ pub fn read_beacons(dir_or_file: &Path) -> Result<Vec<Beacon>> {
 }
 
 fn read_beacons_into(path: &Path, report: &mut LoadReport) -> Result<Vec<Beacon>> {
-    let file = open_required(path, "every scenario (beacon ids and positions)")?;
+    let file = open_required(path, "beacon ids and positions; every scenario must have it")?;
     beacons_from(path, file, report)
 }
 
