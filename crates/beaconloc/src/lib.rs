@@ -18,6 +18,7 @@
 pub mod beacon;
 pub mod error;
 pub mod geometry;
+pub mod metrics;
 pub mod pathloss;
 pub mod scenario;
 
