@@ -16,13 +16,17 @@
 #![deny(missing_docs)]
 
 pub mod beacon;
+pub mod calibration;
 pub mod error;
+pub mod filter;
+pub mod fingerprint;
 pub mod geometry;
 pub mod pathloss;
 pub mod scenario;
 
 pub use beacon::{Beacon, BeaconId};
 pub use error::Error;
+pub use filter::{FilterBank, FilterSpec, RssiFilter};
 pub use geometry::{wrap_angle, Cov2, Point2, Pose2};
 pub use pathloss::PathLossModel;
 pub use scenario::{CalibrationSample, FingerprintRow, OdomSample, PoseEstimate, RssiSample, Scenario, TruthSample};
