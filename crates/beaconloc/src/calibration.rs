@@ -256,7 +256,7 @@ const MAX_REJECTION_ROUNDS: usize = 10;
 
 fn model_from_line(line: &Line) -> Result<PathLossModel> {
     let exponent = -line.b / 10.0;
-    if !(exponent > 0.0) {
+    if exponent.is_nan() || exponent <= 0.0 {
         return Err(Error::IllConditioned(format!(
             "RSSI does not fall with distance (fitted exponent {exponent:.4})"
         )));
@@ -499,10 +499,12 @@ impl PolynomialFit {
         }
         let (mut lo, mut hi) = (-1.0_f64, 1.0_f64);
         let (f_lo, f_hi) = (self.eval_u(lo) - rssi_dbm, self.eval_u(hi) - rssi_dbm);
-        if f_lo == 0.0 {
+        // An RSSI equal to an end value, up to rounding, is at that end.
+        let tol = 1e-12 * (1.0 + rssi_dbm.abs());
+        if f_lo.abs() <= tol {
             return Some(self.d_of_u(lo));
         }
-        if f_hi == 0.0 {
+        if f_hi.abs() <= tol {
             return Some(self.d_of_u(hi));
         }
         if f_lo.signum() == f_hi.signum() {
@@ -652,9 +654,9 @@ fn unscale(scaled: &[f64], c: f64, h: f64) -> Vec<f64> {
     for (j, &s) in scaled.iter().enumerate() {
         let sj = s / h.powi(j as i32);
         let mut binom = 1.0;
-        for i in 0..=j {
+        for (i, o) in out.iter_mut().enumerate().take(j + 1) {
             // term: C(j, i) x^i (-c)^(j-i)
-            out[i] += sj * binom * (-c).powi((j - i) as i32);
+            *o += sj * binom * (-c).powi((j - i) as i32);
             binom = binom * (j - i) as f64 / (i + 1) as f64;
         }
     }
