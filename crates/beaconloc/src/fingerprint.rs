@@ -3,8 +3,10 @@
 //! localization in signal space.
 //!
 //! The thesis describes the method but did not build it. Here the search is
-//! a brute-force scan over a column-major `f32` copy of the map, which the
-//! compiler vectorizes; see `benches/knn.rs` for its speed.
+//! exact: the map's points are grouped into small blocks that are compact in
+//! signal space, each with its bounding box; a query scans (with
+//! vectorized `f32` arithmetic) only the blocks whose box is near enough to
+//! hold one of the k nearest. See `benches/knn.rs` for its speed.
 
 use std::collections::HashMap;
 
@@ -28,9 +30,103 @@ pub struct RadioMap {
     points: Vec<Point2>,
     /// Row-major `n_points x n_beacons`, `None` where a beacon was not heard.
     rssi: Vec<Option<f64>>,
-    /// Column-major `n_beacons x n_points` copy for the scan; NaN marks an
-    /// unheard beacon (private: the public view is `rssi`).
+    index: SearchIndex,
+}
+
+/// The search structure: the points reordered so that each block of at
+/// most [`LEAF`] consecutive points is compact in signal space (the leaf
+/// order of a k-d tree), with each block's bounding box. A query computes
+/// a lower bound of its distance to every box and scans only the blocks
+/// that can still hold one of the k nearest, nearest box first.
+#[derive(Debug, Clone, PartialEq)]
+struct SearchIndex {
+    /// Internal position -> original point index.
+    order: Vec<u32>,
+    /// Column-major `n_beacons x n_points` RSSI in internal order; NaN marks
+    /// an unheard beacon (private: the public view is `RadioMap::rssi`).
     columns: Vec<f32>,
+    /// Point coordinates in internal order, for the search radius.
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    /// Block `b` holds internal positions `starts[b]..starts[b + 1]`.
+    starts: Vec<usize>,
+    /// Per block and beacon (`b * n_beacons + j`): the range of the heard
+    /// values (empty, `lo > hi`, when none is heard) and whether any point
+    /// of the block did not hear the beacon.
+    box_lo: Vec<f32>,
+    box_hi: Vec<f32>,
+    box_missing: Vec<bool>,
+}
+
+/// Largest number of points in a block of the search index.
+const LEAF: usize = 32;
+
+/// The RSSI used to order the points when a beacon is unheard; it affects
+/// only how fast the search is, never its result.
+const ORDERING_MISSING_DBM: f32 = -100.0;
+
+impl SearchIndex {
+    fn build(rssi: &[Option<f64>], points: &[Point2], n_beacons: usize) -> Self {
+        let n = points.len();
+        let filled = |i: u32, j: usize| rssi[i as usize * n_beacons + j].map_or(ORDERING_MISSING_DBM, |v| v as f32);
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut starts = vec![0];
+        // Iterative k-d partition: split each range at its median along the
+        // beacon with the widest spread, until ranges fit in a leaf.
+        let mut stack = vec![(0usize, n)];
+        let mut leaves = Vec::new();
+        while let Some((lo, hi)) = stack.pop() {
+            if hi - lo <= LEAF {
+                leaves.push((lo, hi));
+                continue;
+            }
+            let slice = &mut order[lo..hi];
+            let widest = (0..n_beacons)
+                .map(|j| {
+                    let (mn, mx) = slice.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(mn, mx), &i| {
+                        let v = filled(i, j);
+                        (mn.min(v), mx.max(v))
+                    });
+                    (mx - mn, j)
+                })
+                .fold((f32::NEG_INFINITY, 0), |best, c| if c.0 > best.0 { c } else { best })
+                .1;
+            let mid = slice.len() / 2;
+            slice.select_nth_unstable_by(mid, |&a, &b| filled(a, widest).total_cmp(&filled(b, widest)).then(a.cmp(&b)));
+            stack.push((lo + mid, hi));
+            stack.push((lo, lo + mid));
+        }
+        leaves.sort_unstable();
+        starts.extend(leaves.iter().map(|l| l.1));
+        let mut columns = vec![f32::NAN; n * n_beacons];
+        for (pos, &i) in order.iter().enumerate() {
+            for j in 0..n_beacons {
+                if let Some(v) = rssi[i as usize * n_beacons + j] {
+                    columns[j * n + pos] = v as f32;
+                }
+            }
+        }
+        let n_blocks = leaves.len();
+        let mut box_lo = vec![f32::INFINITY; n_blocks * n_beacons];
+        let mut box_hi = vec![f32::NEG_INFINITY; n_blocks * n_beacons];
+        let mut box_missing = vec![false; n_blocks * n_beacons];
+        for (b, &(lo, hi)) in leaves.iter().enumerate() {
+            for j in 0..n_beacons {
+                for &v in &columns[j * n + lo..j * n + hi] {
+                    let c = b * n_beacons + j;
+                    if v.is_nan() {
+                        box_missing[c] = true;
+                    } else {
+                        box_lo[c] = box_lo[c].min(v);
+                        box_hi[c] = box_hi[c].max(v);
+                    }
+                }
+            }
+        }
+        let xs = order.iter().map(|&i| points[i as usize].x).collect();
+        let ys = order.iter().map(|&i| points[i as usize].y).collect();
+        Self { order, columns, xs, ys, starts, box_lo, box_hi, box_missing }
+    }
 }
 
 impl RadioMap {
@@ -94,16 +190,8 @@ impl RadioMap {
     }
 
     fn assemble(points: Vec<Point2>, rssi: Vec<Option<f64>>, n_beacons: usize) -> Self {
-        let n = points.len();
-        let mut columns = vec![f32::NAN; n * n_beacons];
-        for (i, row) in rssi.chunks_exact(n_beacons).enumerate() {
-            for (j, v) in row.iter().enumerate() {
-                if let Some(v) = v {
-                    columns[j * n + i] = *v as f32;
-                }
-            }
-        }
-        Self { n_beacons, points, rssi, columns }
+        let index = SearchIndex::build(&rssi, &points, n_beacons);
+        Self { n_beacons, points, rssi, index }
     }
 
     /// Number of reference points.
@@ -216,9 +304,6 @@ pub struct KnnFix {
     pub spread_m: f64,
 }
 
-/// Points scanned per block: the block's distances stay in L1 cache.
-const BLOCK: usize = 256;
-
 /// Locates `observed` (filtered RSSI per beacon, `None`: not heard) in the
 /// radio map by k nearest neighbours in signal space.
 ///
@@ -298,7 +383,9 @@ pub fn locate(map: &RadioMap, observed: &[Option<f64>], cfg: &KnnConfig, previou
     Ok(KnnFix { position, neighbours, spread_m: spread_sq.sqrt() })
 }
 
-/// The `k` smallest `(distance², index)` pairs seen, sorted ascending.
+/// The `k` smallest `(distance², original index)` pairs seen, sorted
+/// ascending by distance, then index (so ties go to the lower index,
+/// whatever order the points are scanned in).
 struct TopK {
     k: usize,
     items: Vec<(f32, usize)>,
@@ -309,7 +396,8 @@ impl TopK {
         Self { k, items: Vec::with_capacity(k.min(1024) + 1) }
     }
 
-    /// Current admission threshold: a candidate must be strictly below it.
+    /// Distance of the k-th best so far (infinite until k are found): a
+    /// point farther than this cannot enter.
     #[inline]
     fn threshold(&self) -> f32 {
         if self.items.len() < self.k {
@@ -319,66 +407,95 @@ impl TopK {
         }
     }
 
-    /// Indices arrive in increasing order, so inserting after equal
-    /// distances keeps ties with the lower index first.
+    #[inline]
     fn offer(&mut self, d2: f32, i: usize) {
-        if self.items.len() == self.k && d2 >= self.threshold() {
-            return;
+        if self.items.len() == self.k {
+            let (wd, wi) = self.items[self.k - 1];
+            if (d2, i) >= (wd, wi) {
+                return;
+            }
         }
-        let pos = self.items.partition_point(|&(d, _)| d <= d2);
+        let pos = self.items.partition_point(|&e| e < (d2, i));
         self.items.insert(pos, (d2, i));
         self.items.truncate(self.k);
     }
 }
 
+/// Lower bound of the squared signal distance from `query` to any point
+/// of block `b`. Rounded f32 arithmetic is monotone, so it never exceeds
+/// the distance the scan computes for a point of the block.
+#[inline]
+fn block_lower_bound(ix: &SearchIndex, n_beacons: usize, b: usize, query: &[f32], missing: f32) -> f32 {
+    let mut lb = 0.0f32;
+    for (j, &q) in query.iter().enumerate() {
+        let c = b * n_beacons + j;
+        let (mut lo, mut hi) = (ix.box_lo[c], ix.box_hi[c]);
+        if ix.box_missing[c] {
+            lo = lo.min(missing);
+            hi = hi.max(missing);
+        }
+        let gap = (lo - q).max(q - hi).max(0.0);
+        lb += gap * gap;
+    }
+    lb
+}
+
+fn scan_block(ix: &SearchIndex, b: usize, query: &[f32], missing: f32, best: &mut TopK) {
+    let n = ix.order.len();
+    let (start, end) = (ix.starts[b], ix.starts[b + 1]);
+    let mut d2 = [0f32; LEAF];
+    let block = &mut d2[..end - start];
+    for (j, &q) in query.iter().enumerate() {
+        let col = &ix.columns[j * n + start..j * n + end];
+        for (acc, &r) in block.iter_mut().zip(col) {
+            // Branch-free select, so the loop vectorizes.
+            let r = if r.is_nan() { missing } else { r };
+            let diff = r - q;
+            *acc += diff * diff;
+        }
+    }
+    for (off, &d) in block.iter().enumerate() {
+        if d <= best.threshold() {
+            best.offer(d, ix.order[start + off] as usize);
+        }
+    }
+}
+
 fn scan_all(map: &RadioMap, query: &[f32], missing: f32, best: &mut TopK) {
-    let n = map.points.len();
-    let mut d2 = [0f32; BLOCK];
-    let mut start = 0;
-    while start < n {
-        let len = BLOCK.min(n - start);
-        let block = &mut d2[..len];
-        block.fill(0.0);
-        for (j, &q) in query.iter().enumerate() {
-            let col = &map.columns[j * n + start..j * n + start + len];
-            for (acc, &r) in block.iter_mut().zip(col) {
-                // Branch-free select, so the loop vectorizes.
-                let r = if r.is_nan() { missing } else { r };
-                let diff = r - q;
-                *acc += diff * diff;
-            }
+    let ix = &map.index;
+    let n_blocks = ix.starts.len() - 1;
+    let bounds: Vec<f32> = (0..n_blocks).map(|b| block_lower_bound(ix, map.n_beacons, b, query, missing)).collect();
+    // The nearest box first, so the threshold is tight from the start.
+    let first = bounds.iter().enumerate().fold(0, |m, (b, &lb)| if lb < bounds[m] { b } else { m });
+    scan_block(ix, first, query, missing, best);
+    for (b, &lb) in bounds.iter().enumerate() {
+        // Equal is not enough to skip: a point at the threshold distance
+        // with a lower index still enters.
+        if b != first && lb <= best.threshold() {
+            scan_block(ix, b, query, missing, best);
         }
-        let threshold = best.threshold();
-        for (off, &d) in block.iter().enumerate() {
-            if d < threshold {
-                best.offer(d, start + off);
-            }
-        }
-        start += len;
     }
 }
 
 /// Scans only the points within `radius_m` of `centre`; false when there is none.
 fn scan_within(map: &RadioMap, query: &[f32], missing: f32, centre: Point2, radius_m: f64, best: &mut TopK) -> bool {
-    let n = map.points.len();
+    let ix = &map.index;
+    let n = ix.order.len();
     let r2 = radius_m * radius_m;
     let mut any = false;
-    for (i, p) in map.points.iter().enumerate() {
-        let (dx, dy) = (p.x - centre.x, p.y - centre.y);
+    for pos in 0..n {
+        let (dx, dy) = (ix.xs[pos] - centre.x, ix.ys[pos] - centre.y);
         if dx * dx + dy * dy > r2 {
             continue;
         }
         any = true;
-        let d2: f32 = query
-            .iter()
-            .enumerate()
-            .map(|(j, &q)| {
-                let r = map.columns[j * n + i];
-                let diff = if r.is_nan() { missing } else { r } - q;
-                diff * diff
-            })
-            .sum();
-        best.offer(d2, i);
+        let mut d2 = 0.0f32;
+        for (j, &q) in query.iter().enumerate() {
+            let r = ix.columns[j * n + pos];
+            let diff = if r.is_nan() { missing } else { r } - q;
+            d2 += diff * diff;
+        }
+        best.offer(d2, ix.order[pos] as usize);
     }
     any
 }
