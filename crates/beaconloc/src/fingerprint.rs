@@ -56,6 +56,8 @@ struct SearchIndex {
     box_lo: Vec<f32>,
     box_hi: Vec<f32>,
     box_missing: Vec<bool>,
+    /// Per block: `[x_min, x_max, y_min, y_max]` of its points, m.
+    extent: Vec<[f64; 4]>,
 }
 
 /// Largest number of points in a block of the search index.
@@ -123,9 +125,17 @@ impl SearchIndex {
                 }
             }
         }
-        let xs = order.iter().map(|&i| points[i as usize].x).collect();
-        let ys = order.iter().map(|&i| points[i as usize].y).collect();
-        Self { order, columns, xs, ys, starts, box_lo, box_hi, box_missing }
+        let xs: Vec<f64> = order.iter().map(|&i| points[i as usize].x).collect();
+        let ys: Vec<f64> = order.iter().map(|&i| points[i as usize].y).collect();
+        let extent = leaves
+            .iter()
+            .map(|&(lo, hi)| {
+                let fold = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                let ((x0, x1), (y0, y1)) = (fold(&xs[lo..hi]), fold(&ys[lo..hi]));
+                [x0, x1, y0, y1]
+            })
+            .collect();
+        Self { order, columns, xs, ys, starts, box_lo, box_hi, box_missing, extent }
     }
 }
 
@@ -477,25 +487,44 @@ fn scan_all(map: &RadioMap, query: &[f32], missing: f32, best: &mut TopK) {
     }
 }
 
-/// Scans only the points within `radius_m` of `centre`; false when there is none.
+/// Scans only the points within `radius_m` of `centre`, skipping blocks
+/// whose extent is outside the radius or whose signal box is too far;
+/// false when no point is inside the radius.
 fn scan_within(map: &RadioMap, query: &[f32], missing: f32, centre: Point2, radius_m: f64, best: &mut TopK) -> bool {
     let ix = &map.index;
     let n = ix.order.len();
     let r2 = radius_m * radius_m;
     let mut any = false;
-    for pos in 0..n {
-        let (dx, dy) = (ix.xs[pos] - centre.x, ix.ys[pos] - centre.y);
-        if dx * dx + dy * dy > r2 {
+    for (b, e) in ix.extent.iter().enumerate() {
+        let gx = (e[0] - centre.x).max(centre.x - e[1]).max(0.0);
+        let gy = (e[2] - centre.y).max(centre.y - e[3]).max(0.0);
+        if gx * gx + gy * gy > r2 {
             continue;
         }
-        any = true;
-        let mut d2 = 0.0f32;
-        for (j, &q) in query.iter().enumerate() {
-            let r = ix.columns[j * n + pos];
-            let diff = if r.is_nan() { missing } else { r } - q;
-            d2 += diff * diff;
+        // The block may hold points inside the radius even when its signal
+        // box is too far; `any` must see them before that shortcut.
+        let mut inside = [0usize; LEAF];
+        let mut n_inside = 0;
+        for pos in ix.starts[b]..ix.starts[b + 1] {
+            let (dx, dy) = (ix.xs[pos] - centre.x, ix.ys[pos] - centre.y);
+            if dx * dx + dy * dy <= r2 {
+                inside[n_inside] = pos;
+                n_inside += 1;
+            }
         }
-        best.offer(d2, ix.order[pos] as usize);
+        any |= n_inside > 0;
+        if n_inside == 0 || block_lower_bound(ix, map.n_beacons, b, query, missing) > best.threshold() {
+            continue;
+        }
+        for &pos in &inside[..n_inside] {
+            let mut d2 = 0.0f32;
+            for (j, &q) in query.iter().enumerate() {
+                let r = ix.columns[j * n + pos];
+                let diff = if r.is_nan() { missing } else { r } - q;
+                d2 += diff * diff;
+            }
+            best.offer(d2, ix.order[pos] as usize);
+        }
     }
     any
 }

@@ -215,6 +215,34 @@ proptest! {
     }
 
     #[test]
+    fn radius_search_matches_naive_search_inside_the_radius(
+        seed in 0u64..500, n in 1usize..700, k in 1usize..6, radius in 0.5f64..8.0,
+    ) {
+        let mut rng = seeded_rng(seed);
+        let nb = 3;
+        let points: Vec<Point2> = (0..n).map(|_| Point2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0))).collect();
+        let rssi: Vec<Option<f64>> = (0..n * nb)
+            .map(|_| (rng.random_range(0..100) >= 10).then(|| rng.random_range(-99i32..-40) as f64))
+            .collect();
+        let map = RadioMap::from_vectors(points.clone(), rssi.clone(), nb).unwrap();
+        let q: Vec<Option<f64>> = (0..nb).map(|_| Some(rng.random_range(-99i32..-40) as f64)).collect();
+        let centre = Point2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0));
+        let cfg = KnnConfig { k, search_radius_m: Some(radius), min_beacons: 0, ..KnnConfig::default() };
+        let fix = locate(&map, &q, &cfg, Some(centre)).unwrap();
+        let inside: Vec<usize> = (0..n).filter(|&i| points[i].distance(&centre) <= radius).collect();
+        let expect: Vec<usize> = if inside.is_empty() {
+            naive_knn(&map, &q, k, -100.0)
+        } else {
+            let sub_points: Vec<Point2> = inside.iter().map(|&i| points[i]).collect();
+            let sub_rssi: Vec<Option<f64>> = inside.iter().flat_map(|&i| rssi[i * nb..(i + 1) * nb].to_vec()).collect();
+            let sub = RadioMap::from_vectors(sub_points, sub_rssi, nb).unwrap();
+            naive_knn(&sub, &q, k, -100.0).into_iter().map(|s| inside[s]).collect()
+        };
+        let got: Vec<usize> = fix.neighbours.iter().map(|n| n.0).collect();
+        prop_assert_eq!(got, expect);
+    }
+
+    #[test]
     fn fix_lies_in_the_neighbours_bounding_box(seed in 0u64..500, weighted in any::<bool>()) {
         let (map, points) = grid_map();
         let mut rng = seeded_rng(seed);
