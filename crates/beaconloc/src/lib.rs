@@ -19,6 +19,7 @@ pub mod beacon;
 pub mod error;
 pub mod geometry;
 pub mod pathloss;
+pub mod pf;
 pub mod scenario;
 
 pub use beacon::{Beacon, BeaconId};

@@ -1,0 +1,180 @@
+//! Branch-free `sin_cos`, `ln` and `exp` for the particle filter's hot loops.
+//!
+//! Why this exists: the per-particle work of the filter is a handful of
+//! multiplications plus one `sin_cos` (motion model) or a few `ln`/`exp`
+//! (RSSI likelihood). The libm calls cost more than everything else together
+//! and, being opaque calls, stop LLVM from vectorizing the loops. These
+//! versions use only `+ - * /`, comparisons and bit operations, so they inline
+//! and vectorize on baseline x86-64 (SSE2) and aarch64.
+//!
+//! Accuracy (checked by the tests below against `std`): a few ulp, far inside
+//! the brief's 1e-6 rad budget. The coefficients are the classic fdlibm/Cephes
+//! minimax ones; range reduction is Cody-Waite with a two-part constant, exact
+//! enough for arguments up to about 1e5 rad (the filter keeps headings in
+//! [-pi, pi]).
+//!
+//! Domains are documented per function; callers guarantee them.
+
+/// 1.5 * 2^52: adding and subtracting it rounds an `f64` of magnitude below
+/// 2^51 to the nearest integer (no SSE4.1 `roundsd` needed), and the sum's low
+/// mantissa bits hold that integer in two's complement.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+/// pi/2 split so that `q * PIO2_HI` is exact for |q| < 2^20 (fdlibm `pio2_1`).
+const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e0;
+const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+
+// Cephes sin.c coefficients, valid on [-pi/4, pi/4].
+const S1: f64 = -1.666_666_666_666_663_072_95e-1;
+const S2: f64 = 8.333_333_333_322_118_588_78e-3;
+const S3: f64 = -1.984_126_982_958_953_859_96e-4;
+const S4: f64 = 2.755_731_362_138_572_452_13e-6;
+const S5: f64 = -2.505_074_776_285_780_728_66e-8;
+const S6: f64 = 1.589_623_015_765_465_680_60e-10;
+const C1: f64 = 4.166_666_666_666_659_292_18e-2;
+const C2: f64 = -1.388_888_888_887_305_641_16e-3;
+const C3: f64 = 2.480_158_728_885_170_453_48e-5;
+const C4: f64 = -2.755_731_417_929_673_881_12e-7;
+const C5: f64 = 2.087_570_084_197_473_167_78e-9;
+const C6: f64 = -1.135_853_652_138_768_173_00e-11;
+
+/// `(sin a, cos a)` for finite |a| < 1e5.
+#[inline(always)]
+pub(crate) fn sin_cos(a: f64) -> (f64, f64) {
+    let qf = (a * FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    let r = (a - qf * PIO2_HI) - qf * PIO2_LO;
+    let z = r * r;
+    let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    let c = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    // Quadrant q mod 4 selects the rotation by q * pi/2; done with selects so
+    // the loop body stays branch-free.
+    let q = (qf + ROUND_MAGIC).to_bits() & 3;
+    let (s1, c1) = if q & 1 == 0 { (s, c) } else { (c, -s) };
+    let sign_s = if q & 2 == 0 { 1.0 } else { -1.0 };
+    (sign_s * s1, sign_s * c1)
+}
+
+/// `a` wrapped into [-pi, pi] for finite |a| < 2^50 (the filter's
+/// headings; cheaper than [`crate::wrap_angle`]'s `rem_euclid`).
+#[inline(always)]
+pub(crate) fn wrap_pi(a: f64) -> f64 {
+    use std::f64::consts::TAU;
+    let k = (a * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC;
+    a - k * TAU
+}
+
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+// fdlibm e_log.c coefficients.
+const LG1: f64 = 6.666_666_666_666_735_130e-1;
+const LG2: f64 = 3.999_999_999_940_941_908e-1;
+const LG3: f64 = 2.857_142_874_366_239_149e-1;
+const LG4: f64 = 2.222_219_843_214_978_396e-1;
+const LG5: f64 = 1.818_357_216_161_805_012e-1;
+const LG6: f64 = 1.531_383_769_920_937_332e-1;
+const LG7: f64 = 1.479_819_860_511_658_591e-1;
+
+/// Natural logarithm of a positive, finite, normal `x` (fdlibm's algorithm,
+/// with the exponent extracted by bit operations only).
+#[inline(always)]
+pub(crate) fn ln(x: f64) -> f64 {
+    let bits = x.to_bits();
+    // Offset so the mantissa lands in [sqrt(1/2), sqrt(2)) and the shifted
+    // exponent is non-negative (logical shifts vectorize, arithmetic ones
+    // on 64-bit lanes do not on SSE2).
+    let u = bits.wrapping_sub(0x3fe6_a09e_667f_3bcd).wrapping_add(0x400 << 52);
+    let e = u >> 52; // k + 1024
+    let m = f64::from_bits(bits.wrapping_sub(e.wrapping_sub(1024) << 52));
+    let k = f64::from_bits(e | 0x4330_0000_0000_0000) - (4_503_599_627_370_496.0 + 1024.0);
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let hfsq = 0.5 * f * f;
+    s * (hfsq + t1 + t2) + k * LN2_LO - hfsq + f + k * LN2_HI
+}
+
+/// `exp(x)` for `x <= 0` (values below -708 are treated as -708, so the
+/// result is never below about 3e-308 instead of underflowing to 0).
+#[inline(always)]
+pub(crate) fn exp_neg(x: f64) -> f64 {
+    let x = x.max(-708.0);
+    let kr = x * std::f64::consts::LOG2_E + ROUND_MAGIC;
+    let kf = kr - ROUND_MAGIC;
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
+    // Taylor to degree 12 on |r| <= ln2/2: truncation below 1e-16 relative.
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0
+                            + r * (1.0 / 720.0
+                                + r * (1.0 / 5040.0
+                                    + r * (1.0 / 40320.0
+                                        + r * (1.0 / 362_880.0
+                                            + r * (1.0 / 3_628_800.0
+                                                + r * (1.0 / 39_916_800.0 + r * (1.0 / 479_001_600.0))))))))))));
+    let scale = f64::from_bits(kr.to_bits().wrapping_add(1023) << 52);
+    p * scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sin_cos_matches_std() {
+        let mut max_err: f64 = 0.0;
+        let n = 200_000;
+        for i in 0..=n {
+            let a = -40.0 + 80.0 * i as f64 / n as f64;
+            let (s, c) = sin_cos(a);
+            max_err = max_err.max((s - a.sin()).abs()).max((c - a.cos()).abs());
+        }
+        assert!(max_err < 1e-15, "max error {max_err}");
+        for a in [0.0, -0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, -std::f64::consts::PI, 1e4 + 0.3] {
+            let (s, c) = sin_cos(a);
+            assert!((s - a.sin()).abs() < 1e-12 && (c - a.cos()).abs() < 1e-12, "{a}");
+        }
+    }
+
+    #[test]
+    fn wrap_pi_matches_wrap_angle() {
+        for i in -1000..1000 {
+            let a = i as f64 * 0.0377;
+            let w = wrap_pi(a);
+            assert!(w.abs() <= std::f64::consts::PI + 1e-15);
+            assert!((w.sin() - a.sin()).abs() < 1e-12 && (w.cos() - a.cos()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn ln_matches_std() {
+        let mut x = 1e-300;
+        while x < 1e300 {
+            for f in [1.0, 1.1, 1.4142, 1.5, 1.99, 2.7] {
+                let v = x * f;
+                let rel = (ln(v) - v.ln()).abs() / v.ln().abs().max(1.0);
+                assert!(rel < 4e-16, "ln({v}): {} vs {}", ln(v), v.ln());
+            }
+            x *= 7.3;
+        }
+        assert_eq!(ln(1.0), 0.0);
+    }
+
+    #[test]
+    fn exp_neg_matches_std() {
+        let mut max_rel: f64 = 0.0;
+        for i in 0..=100_000 {
+            let x = -700.0 * i as f64 / 100_000.0;
+            max_rel = max_rel.max((exp_neg(x) - x.exp()).abs() / x.exp());
+        }
+        assert!(max_rel < 1e-15, "max relative error {max_rel}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!(exp_neg(-1e9) > 0.0 && exp_neg(-1e9) < 1e-307);
+    }
+}

@@ -1,0 +1,368 @@
+//! Measurement models: how well a particle's position explains the beacons
+//! heard at one update.
+//!
+//! Beacons are landmarks with known identity (thesis eq. 3.22-3.23), their
+//! observations are independent, so per-beacon likelihoods multiply
+//! (eq. 3.26), i.e. log-likelihoods add.
+
+use super::fastmath;
+use super::Particles;
+use crate::error::{non_negative, positive, Result};
+use crate::pathloss::MIN_RANGE_M;
+use crate::{Error, PathLossModel, Point2};
+
+/// One beacon heard at an update.
+///
+/// Reference: thesis eq. 3.23 (range and identity), extended with the RSSI it
+/// came from and the beacon's path-loss model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeaconObs {
+    /// Beacon position in the map frame, m.
+    pub beacon: Point2,
+    /// Beacon height minus receiver height, m (0 if unknown).
+    pub dz_m: f64,
+    /// Filtered RSSI, dBm.
+    pub rssi_dbm: f64,
+    /// Range from the path-loss model, m.
+    pub range_m: f64,
+    /// The path-loss model that turned `rssi_dbm` into `range_m`.
+    pub model: PathLossModel,
+}
+
+impl BeaconObs {
+    /// True when every field the range models read is finite and the range
+    /// is `>= 0`.
+    fn range_usable(&self) -> bool {
+        self.beacon.is_finite() && self.dz_m.is_finite() && self.range_m.is_finite() && self.range_m >= 0.0
+    }
+    /// True when every field the RSSI models read is finite.
+    fn rssi_usable(&self) -> bool {
+        self.beacon.is_finite() && self.dz_m.is_finite() && self.rssi_dbm.is_finite()
+    }
+}
+
+/// Particles per block in the vectorized `weigh` loops: the block's three
+/// arrays stay in L1 while every beacon is applied to it.
+const BLOCK: usize = 512;
+
+/// A measurement model: the log-likelihood of the observations at a position.
+///
+/// Requires the likelihood to be a density in consistent units (it is only
+/// compared between particles and smoothed over time by augmented MCL).
+///
+/// Reference: Probabilistic Robotics chapter 6; thesis eq. 3.26.
+pub trait MeasurementModel {
+    /// `ln p(obs | x, y)`.
+    fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64;
+
+    /// Adds `ln p(obs | particle)` to every particle's log-weight. Implementors
+    /// may override it with a faster loop computing the same values.
+    fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
+        for i in 0..p.len() {
+            p.log_w[i] += self.log_likelihood(p.x[i], p.y[i], obs);
+        }
+    }
+}
+
+/// A Gaussian on the range residual, its standard deviation growing with the
+/// measured range: `N(r - r_hat; 0, sigma_m + sigma_rel * r)` with the 3-D
+/// expected range `r_hat = sqrt(dx^2 + dy^2 + dz^2)`.
+///
+/// Requires `sigma_m > 0`, `sigma_rel >= 0`, finite. Observations with a
+/// non-finite position, height or range, or a negative range, are ignored.
+///
+/// Reference: thesis eq. 3.24-3.28 (its 3.28 drops the square on the
+/// residual, a typo); the range-proportional term reflects chapter 5.3
+/// (the spread grows with distance).
+///
+/// ```
+/// use beaconloc::pf::{BeaconObs, MeasurementModel, RangeGaussian};
+/// use beaconloc::{PathLossModel, Point2};
+/// let m = RangeGaussian::new(0.5, 0.0).unwrap();
+/// let obs = [BeaconObs { beacon: Point2::new(3.0, 4.0), dz_m: 0.0, rssi_dbm: -70.0,
+///     range_m: 5.0, model: PathLossModel::new(-59.0, 2.0).unwrap() }];
+/// let best = m.log_likelihood(0.0, 0.0, &obs);
+/// assert!(best > m.log_likelihood(1.0, 0.0, &obs));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RangeGaussian {
+    /// Range-independent standard deviation, m.
+    pub sigma_m: f64,
+    /// Standard deviation per metre of measured range.
+    pub sigma_rel: f64,
+}
+
+impl RangeGaussian {
+    /// A validated model.
+    pub fn new(sigma_m: f64, sigma_rel: f64) -> Result<Self> {
+        positive("sigma_m", sigma_m)?;
+        non_negative("sigma_rel", sigma_rel)?;
+        Ok(Self { sigma_m, sigma_rel })
+    }
+
+    /// `(-1 / (2 sigma^2), -ln(sigma sqrt(2 pi)))` for one observation.
+    #[inline]
+    fn consts(&self, o: &BeaconObs) -> (f64, f64) {
+        let sigma = self.sigma_m + self.sigma_rel * o.range_m;
+        (-0.5 / (sigma * sigma), -(sigma * (2.0 * std::f64::consts::PI).sqrt()).ln())
+    }
+}
+
+impl MeasurementModel for RangeGaussian {
+    fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64 {
+        obs.iter()
+            .filter(|o| o.range_usable())
+            .map(|o| {
+                let (k, c) = self.consts(o);
+                let dx = o.beacon.x - x;
+                let dy = o.beacon.y - y;
+                let r_hat = (dx * dx + dy * dy + o.dz_m * o.dz_m).sqrt();
+                let e = o.range_m - r_hat;
+                c + k * e * e
+            })
+            .sum()
+    }
+
+    fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
+        let n = p.len();
+        let norm: f64 = obs.iter().filter(|o| o.range_usable()).map(|o| self.consts(o).1).sum();
+        for ((xb, yb), wb) in p.x[..n].chunks(BLOCK).zip(p.y[..n].chunks(BLOCK)).zip(p.log_w[..n].chunks_mut(BLOCK)) {
+            for w in wb.iter_mut() {
+                *w += norm;
+            }
+            for o in obs.iter().filter(|o| o.range_usable()) {
+                let (k, _) = self.consts(o);
+                let (bx, by, dz2, r) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m, o.range_m);
+                for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
+                    let dx = bx - x;
+                    let dy = by - y;
+                    let e = r - (dx * dx + dy * dy + dz2).sqrt();
+                    *w += k * e * e;
+                }
+            }
+        }
+    }
+}
+
+/// A likelihood in the RSSI domain: the expected RSSI at the particle is
+/// `model.rssi_at(r_hat)`, the residual is Gaussian in dB, mixed with a
+/// uniform outlier density so that one wall-attenuated beacon cannot drag the
+/// estimate away:
+/// `p = (1 - eps) N(rssi - rssi_hat; 0, sigma_db) + eps / span_db`.
+///
+/// Requires `sigma_db > 0`, `0 <= outlier_weight < 1`, `outlier_span_db > 0`,
+/// finite. Observations with a non-finite position, height or RSSI are
+/// ignored.
+///
+/// Reference: log-normal shadowing (thesis eq. 2.9-2.12, chapter 5.2); the
+/// mixture is the `z_hit`/`z_rand` idea of Probabilistic Robotics p. 156-158
+/// and nav2_amcl's laser models.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RssiLogNormal {
+    /// Standard deviation of the shadowing, dB.
+    pub sigma_db: f64,
+    /// Weight `eps` of the uniform outlier term, in [0, 1).
+    pub outlier_weight: f64,
+    /// Width of the uniform outlier term, dB.
+    pub outlier_span_db: f64,
+}
+
+/// Per-observation constants of [`RssiLogNormal`].
+struct RssiConsts {
+    /// `-1 / (2 sigma^2)`.
+    k: f64,
+    /// `ln((1 - eps) / (sigma sqrt(2 pi)))`.
+    ln_hit: f64,
+    /// `ln(eps / span)`, `-inf` when `eps = 0`.
+    ln_rand: f64,
+    /// `rssi - rssi_at_1m`: the residual is `c + 5 n log10(d^2)`.
+    c: f64,
+    /// `5 n / ln 10`.
+    slope: f64,
+}
+
+impl RssiLogNormal {
+    /// A validated model.
+    pub fn new(sigma_db: f64, outlier_weight: f64, outlier_span_db: f64) -> Result<Self> {
+        positive("sigma_db", sigma_db)?;
+        non_negative("outlier_weight", outlier_weight)?;
+        if outlier_weight >= 1.0 {
+            return Err(Error::InvalidParameter {
+                name: "outlier_weight",
+                value: outlier_weight.to_string(),
+                why: "must be < 1",
+            });
+        }
+        positive("outlier_span_db", outlier_span_db)?;
+        Ok(Self { sigma_db, outlier_weight, outlier_span_db })
+    }
+
+    fn consts(&self, o: &BeaconObs) -> RssiConsts {
+        let s = self.sigma_db;
+        RssiConsts {
+            k: -0.5 / (s * s),
+            ln_hit: ((1.0 - self.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt())).ln(),
+            ln_rand: (self.outlier_weight / self.outlier_span_db).ln(),
+            c: o.rssi_dbm - o.model.rssi_at_1m_dbm,
+            slope: 5.0 * o.model.exponent / std::f64::consts::LN_10,
+        }
+    }
+}
+
+/// `ln(e^a + e^b)` for `a` finite and `b` finite or `-inf`, with the fast
+/// `exp`/`ln`; exact to a few ulp.
+#[inline(always)]
+fn log_add_exp(a: f64, b: f64) -> f64 {
+    let hi = a.max(b);
+    let lo = a.min(b);
+    hi + fastmath::ln(1.0 + fastmath::exp_neg(lo - hi))
+}
+
+impl MeasurementModel for RssiLogNormal {
+    fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64 {
+        obs.iter()
+            .filter(|o| o.rssi_usable())
+            .map(|o| {
+                let dx = o.beacon.x - x;
+                let dy = o.beacon.y - y;
+                let r_hat = (dx * dx + dy * dy + o.dz_m * o.dz_m).sqrt();
+                let e = o.rssi_dbm - o.model.rssi_at(r_hat);
+                let s = self.sigma_db;
+                let ln_hit = ((1.0 - self.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt())).ln()
+                    - 0.5 * e * e / (s * s);
+                if self.outlier_weight == 0.0 {
+                    ln_hit
+                } else {
+                    let ln_rand = (self.outlier_weight / self.outlier_span_db).ln();
+                    let (hi, lo) = (ln_hit.max(ln_rand), ln_hit.min(ln_rand));
+                    hi + (lo - hi).exp().ln_1p()
+                }
+            })
+            .sum()
+    }
+
+    fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
+        let n = p.len();
+        let min_sq = MIN_RANGE_M * MIN_RANGE_M;
+        for ((xb, yb), wb) in p.x[..n].chunks(BLOCK).zip(p.y[..n].chunks(BLOCK)).zip(p.log_w[..n].chunks_mut(BLOCK)) {
+            for o in obs.iter().filter(|o| o.rssi_usable()) {
+                let k = self.consts(o);
+                let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
+                if self.outlier_weight == 0.0 {
+                    for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
+                        let dx = bx - x;
+                        let dy = by - y;
+                        let e = k.c + k.slope * fastmath::ln((dx * dx + dy * dy + dz2).max(min_sq));
+                        *w += k.ln_hit + k.k * e * e;
+                    }
+                } else {
+                    for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
+                        let dx = bx - x;
+                        let dy = by - y;
+                        let e = k.c + k.slope * fastmath::ln((dx * dx + dy * dy + dz2).max(min_sq));
+                        *w += log_add_exp(k.ln_hit + k.k * e * e, k.ln_rand);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn obs(bx: f64, by: f64, dz: f64, rssi: f64, range: f64) -> BeaconObs {
+        BeaconObs { beacon: Point2::new(bx, by), dz_m: dz, rssi_dbm: rssi, range_m: range, model: PathLossModel::new(-59.0, 2.0).unwrap() }
+    }
+
+    #[test]
+    fn range_gaussian_hand_computed() {
+        // sigma = 0.2 + 0.1 * 4 = 0.6; r_hat = sqrt(9 + 16 + 0) = 5 -> e = -1.
+        let m = RangeGaussian::new(0.2, 0.1).unwrap();
+        let ll = m.log_likelihood(0.0, 0.0, &[obs(3.0, 4.0, 0.0, -70.0, 4.0)]);
+        let expected = -(0.6 * (2.0 * std::f64::consts::PI).sqrt()).ln() - 1.0 / (2.0 * 0.36);
+        assert!((ll - expected).abs() < 1e-12, "{ll} vs {expected}");
+        // dz counts in the 3-D range: sqrt(1 + 0 + 2^2) vs measured sqrt(5).
+        let ll3 = m.log_likelihood(0.0, 0.0, &[obs(1.0, 0.0, 2.0, -70.0, 5f64.sqrt())]);
+        let sigma = 0.2 + 0.1 * 5f64.sqrt();
+        assert!((ll3 + (sigma * (2.0 * std::f64::consts::PI).sqrt()).ln()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rssi_hand_computed() {
+        // model -59 dBm at 1 m, n = 2: at 10 m expect -79 dBm; reading -76 -> e = 3 dB.
+        let s = 4.0;
+        let pure = RssiLogNormal::new(s, 0.0, 60.0).unwrap();
+        let o = [obs(10.0, 0.0, 0.0, -76.0, 0.0)];
+        let g = -(s * (2.0 * std::f64::consts::PI).sqrt()).ln() - 9.0 / (2.0 * s * s);
+        assert!((pure.log_likelihood(0.0, 0.0, &o) - g).abs() < 1e-12);
+        let mix = RssiLogNormal::new(s, 0.1, 60.0).unwrap();
+        let expected = (0.9 * g.exp() + 0.1 / 60.0).ln();
+        assert!((mix.log_likelihood(0.0, 0.0, &o) - expected).abs() < 1e-12);
+        // Far in the tail the mixture floors at ln(eps / span).
+        let far = [obs(10.0, 0.0, 0.0, 0.0, 0.0)];
+        assert!((mix.log_likelihood(0.0, 0.0, &far) - (0.1f64 / 60.0).ln()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn weigh_matches_log_likelihood() {
+        let o = [obs(0.0, 0.0, 1.0, -65.0, 2.0), obs(5.0, 0.0, 0.5, -80.0, 6.0), obs(2.5, 4.0, 0.0, -200.0, 3.0)];
+        let mut p = Particles::with_len(1500);
+        for i in 0..p.len() {
+            p.x[i] = -2.0 + 9.0 * (i as f64 * 0.618).fract();
+            p.y[i] = -1.0 + 6.0 * (i as f64 * 0.377).fract();
+        }
+        p.x[3] = 0.0;
+        p.y[3] = 0.0;
+        p.log_w.fill(0.0);
+        let models: [&dyn Fn(&mut Particles) -> Vec<f64>; 3] = [
+            &|p| {
+                let m = RangeGaussian::new(0.3, 0.1).unwrap();
+                let r = (0..p.len()).map(|i| m.log_likelihood(p.x[i], p.y[i], &o)).collect();
+                m.weigh(p, &o);
+                r
+            },
+            &|p| {
+                let m = RssiLogNormal::new(4.0, 0.05, 50.0).unwrap();
+                let r = (0..p.len()).map(|i| m.log_likelihood(p.x[i], p.y[i], &o)).collect();
+                m.weigh(p, &o);
+                r
+            },
+            &|p| {
+                let m = RssiLogNormal::new(4.0, 0.0, 50.0).unwrap();
+                let r = (0..p.len()).map(|i| m.log_likelihood(p.x[i], p.y[i], &o)).collect();
+                m.weigh(p, &o);
+                r
+            },
+        ];
+        for f in models {
+            let mut q = p.clone();
+            let expected = f(&mut q);
+            for (a, b) in q.log_w.iter().zip(&expected) {
+                assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_observations_are_ignored() {
+        let m = RangeGaussian::new(0.3, 0.0).unwrap();
+        let good = obs(1.0, 1.0, 0.0, -60.0, 1.0);
+        let ll = m.log_likelihood(0.5, 0.5, &[good]);
+        let bad = [good, obs(f64::NAN, 0.0, 0.0, -60.0, 1.0), obs(1.0, 1.0, 0.0, -60.0, -1.0)];
+        assert_eq!(m.log_likelihood(0.5, 0.5, &bad), ll);
+        let r = RssiLogNormal::new(3.0, 0.1, 50.0).unwrap();
+        let ll = r.log_likelihood(0.5, 0.5, &[good]);
+        assert_eq!(r.log_likelihood(0.5, 0.5, &[good, obs(1.0, 1.0, 0.0, f64::NEG_INFINITY, 1.0)]), ll);
+    }
+
+    #[test]
+    fn constructors_validate() {
+        assert!(RangeGaussian::new(0.0, 0.1).is_err());
+        assert!(RangeGaussian::new(0.1, -0.1).is_err());
+        assert!(RssiLogNormal::new(3.0, 1.0, 50.0).is_err());
+        assert!(RssiLogNormal::new(3.0, 0.1, 0.0).is_err());
+        assert!(RssiLogNormal::new(f64::NAN, 0.1, 10.0).is_err());
+    }
+}
