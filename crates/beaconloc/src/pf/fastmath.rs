@@ -15,6 +15,10 @@
 //!
 //! Domains are documented per function; callers guarantee them.
 
+// The coefficients are quoted digit for digit from fdlibm and Cephes so they
+// can be checked against the sources; the extra digits round to the same f64.
+#![allow(clippy::excessive_precision)]
+
 /// 1.5 * 2^52: adding and subtracting it rounds an `f64` of magnitude below
 /// 2^51 to the nearest integer (no SSE4.1 `roundsd` needed), and the sum's low
 /// mantissa bits hold that integer in two's complement.
@@ -156,7 +160,7 @@ mod tests {
     fn ln_matches_std() {
         let mut x = 1e-300;
         while x < 1e300 {
-            for f in [1.0, 1.1, 1.4142, 1.5, 1.99, 2.7] {
+            for f in [1.0, 1.1, std::f64::consts::SQRT_2 * (1.0 - 1e-15), std::f64::consts::SQRT_2, 1.5, 1.99, 2.7] {
                 let v = x * f;
                 let rel = (ln(v) - v.ln()).abs() / v.ln().abs().max(1.0);
                 assert!(rel < 4e-16, "ln({v}): {} vs {}", ln(v), v.ln());

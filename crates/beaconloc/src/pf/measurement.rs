@@ -316,32 +316,19 @@ mod tests {
         p.x[3] = 0.0;
         p.y[3] = 0.0;
         p.log_w.fill(0.0);
-        let models: [&dyn Fn(&mut Particles) -> Vec<f64>; 3] = [
-            &|p| {
-                let m = RangeGaussian::new(0.3, 0.1).unwrap();
-                let r = (0..p.len()).map(|i| m.log_likelihood(p.x[i], p.y[i], &o)).collect();
-                m.weigh(p, &o);
-                r
-            },
-            &|p| {
-                let m = RssiLogNormal::new(4.0, 0.05, 50.0).unwrap();
-                let r = (0..p.len()).map(|i| m.log_likelihood(p.x[i], p.y[i], &o)).collect();
-                m.weigh(p, &o);
-                r
-            },
-            &|p| {
-                let m = RssiLogNormal::new(4.0, 0.0, 50.0).unwrap();
-                let r = (0..p.len()).map(|i| m.log_likelihood(p.x[i], p.y[i], &o)).collect();
-                m.weigh(p, &o);
-                r
-            },
-        ];
-        for f in models {
-            let mut q = p.clone();
-            let expected = f(&mut q);
-            for (a, b) in q.log_w.iter().zip(&expected) {
-                assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
-            }
+        check_weigh(&RangeGaussian::new(0.3, 0.1).unwrap(), &p, &o);
+        check_weigh(&RssiLogNormal::new(4.0, 0.05, 50.0).unwrap(), &p, &o);
+        check_weigh(&RssiLogNormal::new(4.0, 0.0, 50.0).unwrap(), &p, &o);
+    }
+
+    /// The fast `weigh` adds exactly (to 1e-9) the per-particle
+    /// `log_likelihood`.
+    fn check_weigh<M: MeasurementModel>(m: &M, p: &Particles, o: &[BeaconObs]) {
+        let mut q = p.clone();
+        let expected: Vec<f64> = (0..p.len()).map(|i| p.log_w[i] + m.log_likelihood(p.x[i], p.y[i], o)).collect();
+        m.weigh(&mut q, o);
+        for (a, b) in q.log_w.iter().zip(&expected) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
         }
     }
 

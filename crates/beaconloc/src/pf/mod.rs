@@ -410,10 +410,12 @@ pub struct ParticleFilter {
     scratch: Particles,
     weights: Vec<f64>,
     indices: Vec<usize>,
-    /// `ln w_slow`, `-inf` before the first update and after an injection.
+    /// `ln w_slow`, `-inf` before the first update.
     log_w_slow: f64,
     /// `ln w_fast`.
     log_w_fast: f64,
+    /// Likelihoods folded into the averages since initialization.
+    n_averaged: u64,
 }
 
 impl ParticleFilter {
@@ -429,6 +431,7 @@ impl ParticleFilter {
             indices: Vec::with_capacity(n),
             log_w_slow: f64::NEG_INFINITY,
             log_w_fast: f64::NEG_INFINITY,
+            n_averaged: 0,
         })
     }
 
@@ -451,8 +454,13 @@ impl ParticleFilter {
             p.theta[i] = s.theta;
         }
         p.reset_weights();
+        self.reset_averages();
+    }
+
+    fn reset_averages(&mut self) {
         self.log_w_slow = f64::NEG_INFINITY;
         self.log_w_fast = f64::NEG_INFINITY;
+        self.n_averaged = 0;
     }
 
     /// Spreads the particles uniformly over the box `[min, max]` with uniform
@@ -512,12 +520,16 @@ impl ParticleFilter {
     /// underflows the weights are reset to equal and the outcome says
     /// `recovered` (never NaN poses).
     ///
-    /// Two documented departures from nav2_amcl: the averages start at the
-    /// first update's likelihood instead of 0 (nav2 starts at 0, which keeps
-    /// injection off for about `1 / alpha_slow` updates), and, as in
-    /// nav2_amcl, both are reset after an injection so recovery does not
-    /// spiral into complete randomness, restarting from the next update's
-    /// likelihood.
+    /// Two documented departures from nav2_amcl. The averages are
+    /// bias-corrected: the k-th likelihood since initialization enters with
+    /// weight `max(alpha, 1/k)`, so they are plain means until `1 / alpha`
+    /// updates have been seen (nav2_amcl and the book start them at 0, which
+    /// keeps injection off for about `1 / alpha_slow` updates, 17 minutes at
+    /// 1 Hz with 0.001). After an injection `w_fast` restarts from `w_slow`,
+    /// so recovery injects at most about `alpha_fast * N` particles per
+    /// update instead of spiralling into complete randomness (nav2_amcl
+    /// resets both to 0 for that purpose, which again disables recovery for
+    /// about `1 / alpha_slow` updates).
     ///
     /// Reference: Probabilistic Robotics table 8.3, p. 258; nav2_amcl
     /// `pf_update_sensor` / `pf_update_resample`.
@@ -544,14 +556,14 @@ impl ParticleFilter {
 
         let mut k = 0;
         if self.cfg.augmented() {
-            if self.log_w_slow == f64::NEG_INFINITY {
-                self.log_w_slow = log_mean;
-                self.log_w_fast = log_mean;
-            } else {
-                let (s, f) = (self.cfg.alpha_slow, self.cfg.alpha_fast);
-                self.log_w_slow = log_add_exp((1.0 - s).ln() + self.log_w_slow, s.ln() + log_mean);
-                self.log_w_fast = log_add_exp((1.0 - f).ln() + self.log_w_fast, f.ln() + log_mean);
-            }
+            // Bias-corrected averages: the k-th sample since the start or the
+            // last injection gets weight max(alpha, 1/k), so early on they
+            // are plain means rather than being dragged towards a zero start.
+            self.n_averaged += 1;
+            let k_inv = 1.0 / self.n_averaged as f64;
+            let (s, f) = (self.cfg.alpha_slow.max(k_inv), self.cfg.alpha_fast.max(k_inv));
+            self.log_w_slow = log_add_exp((1.0 - s).ln() + self.log_w_slow, s.ln() + log_mean);
+            self.log_w_fast = log_add_exp((1.0 - f).ln() + self.log_w_fast, f.ln() + log_mean);
             let p = self.injection_probability();
             if p > 0.0 {
                 k = Binomial::new(n as u64, p.min(1.0)).map(|b| b.sample(rng) as usize).unwrap_or(0);
@@ -577,8 +589,10 @@ impl ParticleFilter {
             self.particles.reset_weights();
             self.jitter(rng);
             if k > 0 {
-                self.log_w_slow = f64::NEG_INFINITY;
-                self.log_w_fast = f64::NEG_INFINITY;
+                // Restart the short-term average from the long-term one so
+                // the injection rate is bounded by about alpha_fast per
+                // update instead of spiralling towards 1.
+                self.log_w_fast = self.log_w_slow;
             }
         }
         UpdateOutcome {
