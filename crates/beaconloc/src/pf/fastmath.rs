@@ -49,8 +49,14 @@ pub(crate) fn sin_cos(a: f64) -> (f64, f64) {
     let qf = (a * FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
     let r = (a - qf * PIO2_HI) - qf * PIO2_LO;
     let z = r * r;
-    let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    let c = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    // Estrin's scheme instead of Horner: same coefficients, a third of the
+    // dependency depth, which is what limits this loop.
+    let ps = (S1 + S2 * z) + z2 * (S3 + S4 * z) + z4 * (S5 + S6 * z);
+    let pc = (C1 + C2 * z) + z2 * (C3 + C4 * z) + z4 * (C5 + C6 * z);
+    let s = r + r * z * ps;
+    let c = 1.0 - 0.5 * z + z2 * pc;
     // Quadrant q mod 4 selects the rotation by q * pi/2; done with selects so
     // the loop body stays branch-free.
     let q = (qf + ROUND_MAGIC).to_bits() & 3;
@@ -109,19 +115,15 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     let kr = x * std::f64::consts::LOG2_E + ROUND_MAGIC;
     let kf = kr - ROUND_MAGIC;
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    // Taylor to degree 12 on |r| <= ln2/2: truncation below 1e-16 relative.
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0
-                            + r * (1.0 / 720.0
-                                + r * (1.0 / 5040.0
-                                    + r * (1.0 / 40320.0
-                                        + r * (1.0 / 362_880.0
-                                            + r * (1.0 / 3_628_800.0
-                                                + r * (1.0 / 39_916_800.0 + r * (1.0 / 479_001_600.0))))))))))));
+    // Taylor to degree 12 on |r| <= ln2/2 (truncation below 1e-16
+    // relative), evaluated with Estrin's scheme for a short dependency chain.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let q0 = (1.0 + r) + r2 * (0.5 + r * (1.0 / 6.0));
+    let q1 = (1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0));
+    let q2 = (1.0 / 40320.0 + r * (1.0 / 362_880.0)) + r2 * (1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0));
+    let p = q0 + r4 * q1 + r8 * (q2 + r4 * (1.0 / 479_001_600.0));
     let scale = f64::from_bits(kr.to_bits().wrapping_add(1023) << 52);
     p * scale
 }

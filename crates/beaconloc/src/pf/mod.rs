@@ -104,32 +104,71 @@ impl Particles {
     /// Normalizes the log-weights (log-sum-exp) and writes the normalized
     /// linear weights into `w`. Returns the log of the weights' sum before
     /// normalizing, or `None` (weights reset to equal, `w` filled equally)
-    /// when a weight is NaN or all are `-inf`.
+    /// when a weight is NaN or `+inf`, or all are `-inf`.
     pub fn normalize_into(&mut self, w: &mut Vec<f64>) -> Option<f64> {
+        let Some(s) = self.relative_weights(w) else {
+            self.reset_weights();
+            let n = self.len();
+            w.clear();
+            w.resize(n, 1.0 / n.max(1) as f64);
+            return None;
+        };
+        let inv = 1.0 / s.sum;
+        w.iter_mut().for_each(|v| *v *= inv);
+        self.shift_log_weights(s.log_sum);
+        Some(s.log_sum)
+    }
+
+    /// Subtracts `by` from every log-weight.
+    fn shift_log_weights(&mut self, by: f64) {
+        self.log_w.iter_mut().for_each(|v| *v -= by);
+    }
+
+    /// Writes `exp(log_w - max)` into `w` (unnormalized, largest 1) and
+    /// returns its sums; `None` when a log-weight is NaN or `+inf`, or all
+    /// are `-inf`. Leaves `log_w` alone.
+    fn relative_weights(&self, w: &mut Vec<f64>) -> Option<WeightSums> {
         let n = self.len();
+        let lw = &self.log_w[..n];
         w.clear();
         if n == 0 {
             return None;
         }
-        let lw = &mut self.log_w[..n];
-        let mut max = f64::NEG_INFINITY;
-        let mut nan = false;
-        for &v in lw.iter() {
-            nan |= v.is_nan();
-            max = max.max(v);
+        // Four independent accumulators keep the reductions from being one
+        // serial dependency chain (the order is fixed, so results are
+        // reproducible). The plain sum turns NaN or +inf - inf into NaN.
+        let (mut max, mut check) = ([f64::NEG_INFINITY; 4], [0.0f64; 4]);
+        let mut chunks = lw.chunks_exact(4);
+        for c in &mut chunks {
+            for k in 0..4 {
+                max[k] = if c[k] > max[k] { c[k] } else { max[k] };
+                check[k] += c[k];
+            }
         }
-        if nan || max == f64::NEG_INFINITY || max == f64::INFINITY {
-            self.reset_weights();
-            w.resize(n, 1.0 / n as f64);
+        for &v in chunks.remainder() {
+            max[0] = if v > max[0] { v } else { max[0] };
+            check[0] += v;
+        }
+        let max = max[0].max(max[1]).max(max[2].max(max[3]));
+        if (check[0] + check[1] + check[2] + check[3]).is_nan() || !max.is_finite() {
             return None;
         }
         w.extend(lw.iter().map(|&v| fastmath::exp_neg(v - max)));
-        let sum: f64 = w.iter().sum();
-        let inv = 1.0 / sum;
-        w.iter_mut().for_each(|v| *v *= inv);
-        let lse = max + sum.ln();
-        lw.iter_mut().for_each(|v| *v -= lse);
-        Some(lse)
+        let (mut s, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
+        let mut chunks = w.chunks_exact(4);
+        for c in &mut chunks {
+            for k in 0..4 {
+                s[k] += c[k];
+                s2[k] += c[k] * c[k];
+            }
+        }
+        for &v in chunks.remainder() {
+            s[0] += v;
+            s2[0] += v * v;
+        }
+        let sum = (s[0] + s[1]) + (s[2] + s[3]);
+        let sum_sq = (s2[0] + s2[1]) + (s2[2] + s2[3]);
+        Some(WeightSums { sum, log_sum: max + sum.ln(), n_eff: sum * sum / sum_sq })
     }
 
     /// The normalized linear weights (equal when degenerate, see
@@ -141,20 +180,28 @@ impl Particles {
     }
 
     /// Effective sample size `1 / sum w_i^2` of the normalized weights, in
-    /// [1, n] (0 for an empty set).
+    /// [1, n] (0 for an empty set, n when the weights are degenerate, as
+    /// they would be reset to equal).
     ///
     /// Reference: Liu (1996); Probabilistic Robotics p. 110 (resampling only
     /// when needed).
     pub fn effective_sample_size(&self) -> f64 {
-        if self.is_empty() {
-            return 0.0;
+        let mut w = Vec::with_capacity(self.len());
+        match self.relative_weights(&mut w) {
+            Some(s) => s.n_eff,
+            None => self.len() as f64,
         }
-        n_eff(&self.normalized_weights())
     }
 }
 
-fn n_eff(w: &[f64]) -> f64 {
-    1.0 / w.iter().map(|v| v * v).sum::<f64>()
+/// Sums of the relative weights `exp(log_w - max)`.
+struct WeightSums {
+    /// Their sum.
+    sum: f64,
+    /// `ln` of the sum of `exp(log_w)`.
+    log_sum: f64,
+    /// `sum^2 / sum of squares`: the effective sample size.
+    n_eff: f64,
 }
 
 /// Where new particles come from: at initialization and when augmented MCL
@@ -542,7 +589,8 @@ impl ParticleFilter {
     ) -> UpdateOutcome {
         let n = self.particles.len();
         model.weigh(&mut self.particles, obs);
-        let Some(log_mean) = self.particles.normalize_into(&mut self.weights) else {
+        let Some(sums) = self.particles.relative_weights(&mut self.weights) else {
+            self.particles.reset_weights();
             return UpdateOutcome {
                 resampled: false,
                 injected: 0,
@@ -552,7 +600,7 @@ impl ParticleFilter {
                 recovered: true,
             };
         };
-        let n_eff = n_eff(&self.weights);
+        let (log_mean, n_eff) = (sums.log_sum, sums.n_eff);
 
         let mut k = 0;
         if self.cfg.augmented() {
@@ -571,7 +619,9 @@ impl ParticleFilter {
         }
 
         let resampled = k > 0 || n_eff < self.cfg.resample_neff_frac * n as f64;
-        if resampled {
+        if !resampled {
+            self.particles.shift_log_weights(log_mean);
+        } else {
             self.cfg.resampler.resample_n(&self.weights, n - k, &mut self.indices, rng);
             let (src, dst) = (&self.particles, &mut self.scratch);
             for (j, &i) in self.indices.iter().enumerate() {

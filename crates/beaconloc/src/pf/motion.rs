@@ -96,23 +96,37 @@ pub trait MotionModel {
     fn predict<R: rand::Rng + ?Sized>(&self, p: &mut Particles, delta: &OdomDelta, dt_s: f64, rng: &mut R);
 }
 
+/// Particles per block in [`sample_odometry`]: the block's noise fits in L1.
+const NOISE_BLOCK: usize = 256;
+
 /// Applies `delta` to every particle with independent zero-mean Gaussian noise
 /// of standard deviations `sd = [rot1, trans, rot2]` (thesis eq. 3.18-3.21).
+///
+/// Two passes per block: draw the noise (serial, the generator's state is a
+/// dependency chain), then move the particles (branch-free, vectorized).
 fn sample_odometry<R: rand::Rng + ?Sized>(p: &mut Particles, delta: &OdomDelta, sd: [f64; 3], rng: &mut R) {
     let n = p.len();
-    let (xs, ys, ts) = (&mut p.x[..n], &mut p.y[..n], &mut p.theta[..n]);
-    for ((x, y), t) in xs.iter_mut().zip(ys.iter_mut()).zip(ts.iter_mut()) {
-        let n1: f64 = StandardNormal.sample(rng);
-        let n2: f64 = StandardNormal.sample(rng);
-        let n3: f64 = StandardNormal.sample(rng);
-        let r1 = delta.rot1 - sd[0] * n1;
-        let tr = delta.trans - sd[1] * n2;
-        let r2 = delta.rot2 - sd[2] * n3;
-        let a = *t + r1;
-        let (s, c) = fastmath::sin_cos(a);
-        *x += tr * c;
-        *y += tr * s;
-        *t = fastmath::wrap_pi(a + r2);
+    let mut noise = [[0.0f64; NOISE_BLOCK]; 3];
+    let blocks = p.x[..n].chunks_mut(NOISE_BLOCK).zip(p.y[..n].chunks_mut(NOISE_BLOCK)).zip(p.theta[..n].chunks_mut(NOISE_BLOCK));
+    for ((xs, ys), ts) in blocks {
+        let m = xs.len();
+        for j in 0..m {
+            noise[0][j] = StandardNormal.sample(rng);
+            noise[1][j] = StandardNormal.sample(rng);
+            noise[2][j] = StandardNormal.sample(rng);
+        }
+        let [n1, n2, n3] = &noise;
+        let it = xs.iter_mut().zip(ys.iter_mut()).zip(ts.iter_mut()).zip(n1[..m].iter().zip(&n2[..m]).zip(&n3[..m]));
+        for (((x, y), t), ((&e1, &e2), &e3)) in it {
+            let r1 = delta.rot1 - sd[0] * e1;
+            let tr = delta.trans - sd[1] * e2;
+            let r2 = delta.rot2 - sd[2] * e3;
+            let a = *t + r1;
+            let (s, c) = fastmath::sin_cos(a);
+            *x += tr * c;
+            *y += tr * s;
+            *t = fastmath::wrap_pi(a + r2);
+        }
     }
 }
 

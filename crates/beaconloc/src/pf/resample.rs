@@ -76,9 +76,36 @@ impl Resampler for Systematic {
     fn resample_n<R: rand::Rng + ?Sized>(&self, weights: &[f64], n: usize, out: &mut Vec<usize>, rng: &mut R) {
         let Some(total) = total_or_fallback(weights, n, out) else { return };
         let step = total / n as f64;
+        let inv_step = n as f64 / total;
         let u0 = rng.random::<f64>() * step;
-        out.reserve(n);
-        walk_sorted(weights, n, out, |j| u0 + j as f64 * step);
+        // Particle i gets the points u0 + j step below its cumulative weight
+        // C_i and not below C_{i-1}: copies = ceil((C_i - u0) / step) minus
+        // the running count. Writing four copies unconditionally into slack
+        // space (and fixing up rare larger counts) replaces the
+        // data-dependent inner loop, whose branch mispredicted about once
+        // per particle.
+        const SLACK: usize = 4;
+        out.resize(n + SLACK, 0);
+        let (mut cum, mut pos, mut last_positive) = (0.0, 0usize, 0usize);
+        for (i, &w) in weights.iter().enumerate() {
+            cum += w;
+            let t = (cum - u0) * inv_step;
+            let tr = t.max(0.0) as usize;
+            let c = (tr + usize::from((tr as f64) < t)).min(n);
+            let copies = c - pos;
+            if copies <= SLACK {
+                out[pos..pos + SLACK].fill(i);
+            } else {
+                out[pos..c].fill(i);
+            }
+            pos = c;
+            if w > 0.0 {
+                last_positive = i;
+            }
+        }
+        // Rounding can leave the last point unassigned.
+        out[pos..n].fill(last_positive);
+        out.truncate(n);
     }
 }
 
