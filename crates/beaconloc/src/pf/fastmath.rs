@@ -19,6 +19,40 @@
 // can be checked against the sources; the extra digits round to the same f64.
 #![allow(clippy::excessive_precision)]
 
+/// Defines `fn $name(args)` that runs `$body` compiled twice: for the
+/// baseline target and with AVX2 enabled, picked at run time.
+///
+/// Why: the hot loops vectorize, and AVX2 doubles the lanes over baseline
+/// SSE2, but a library cannot assume `-C target-cpu`. FMA is deliberately
+/// not enabled: fused multiply-adds round differently, and the project
+/// promises the same output for the same seed on every machine. With AVX2
+/// alone both versions execute the same IEEE operations in the same order,
+/// so their results are bit-identical (tested in `measurement`).
+macro_rules! multiversion {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $body:block) => {
+        $(#[$m])*
+        $vis fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn portable($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            // `unsafe fn` rather than a safe `target_feature` fn, which
+            // needs Rust 1.86 (the workspace's rust-version is 1.85).
+            unsafe fn avx2($($arg: $ty),*) {
+                portable($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above; that is
+                // the only requirement of a `target_feature` function.
+                return unsafe { avx2($($arg),*) };
+            }
+            portable($($arg),*)
+        }
+    };
+}
+pub(crate) use multiversion;
+
 /// 1.5 * 2^52: adding and subtracting it rounds an `f64` of magnitude below
 /// 2^51 to the nearest integer (no SSE4.1 `roundsd` needed), and the sum's low
 /// mantissa bits hold that integer in two's complement.

@@ -125,13 +125,21 @@ impl MeasurementModel for RangeGaussian {
 
     fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
         let n = p.len();
-        let norm: f64 = obs.iter().filter(|o| o.range_usable()).map(|o| self.consts(o).1).sum();
-        for ((xb, yb), wb) in p.x[..n].chunks(BLOCK).zip(p.y[..n].chunks(BLOCK)).zip(p.log_w[..n].chunks_mut(BLOCK)) {
+        range_weigh(self, &p.x[..n], &p.y[..n], &mut p.log_w[..n], obs);
+    }
+}
+
+fastmath::multiversion! {
+    /// The block loop of [`RangeGaussian::weigh`]: per block of particles,
+    /// each beacon's constants once, then a branch-free pass.
+    fn range_weigh(m: &RangeGaussian, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
+        let norm: f64 = obs.iter().filter(|o| o.range_usable()).map(|o| m.consts(o).1).sum();
+        for ((xb, yb), wb) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(lws.chunks_mut(BLOCK)) {
             for w in wb.iter_mut() {
                 *w += norm;
             }
             for o in obs.iter().filter(|o| o.range_usable()) {
-                let (k, _) = self.consts(o);
+                let (k, _) = m.consts(o);
                 let (bx, by, dz2, r) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m, o.range_m);
                 for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
                     let dx = bx - x;
@@ -243,12 +251,19 @@ impl MeasurementModel for RssiLogNormal {
 
     fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
         let n = p.len();
+        rssi_weigh(self, &p.x[..n], &p.y[..n], &mut p.log_w[..n], obs);
+    }
+}
+
+fastmath::multiversion! {
+    /// The block loop of [`RssiLogNormal::weigh`].
+    fn rssi_weigh(m: &RssiLogNormal, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
         let min_sq = MIN_RANGE_M * MIN_RANGE_M;
-        for ((xb, yb), wb) in p.x[..n].chunks(BLOCK).zip(p.y[..n].chunks(BLOCK)).zip(p.log_w[..n].chunks_mut(BLOCK)) {
+        for ((xb, yb), wb) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(lws.chunks_mut(BLOCK)) {
             for o in obs.iter().filter(|o| o.rssi_usable()) {
-                let k = self.consts(o);
+                let k = m.consts(o);
                 let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
-                if self.outlier_weight == 0.0 {
+                if m.outlier_weight == 0.0 {
                     for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
                         let dx = bx - x;
                         let dy = by - y;
@@ -329,6 +344,47 @@ mod tests {
         m.weigh(&mut q, o);
         for (a, b) in q.log_w.iter().zip(&expected) {
             assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+
+    /// The dispatched (possibly AVX2) `weigh` is bit-identical to the same
+    /// operations done one particle at a time in baseline code, so results
+    /// do not depend on the CPU.
+    #[test]
+    fn weigh_is_bit_identical_to_scalar_reference() {
+        let o = [obs(0.0, 0.0, 1.0, -65.0, 2.0), obs(5.0, 0.0, 0.5, -80.0, 6.0), obs(2.5, 4.0, 0.0, -120.0, 3.0)];
+        let mut p = Particles::with_len(1001);
+        for i in 0..p.len() {
+            p.x[i] = -2.0 + 9.0 * (i as f64 * 0.618).fract();
+            p.y[i] = -1.0 + 6.0 * (i as f64 * 0.377).fract();
+            p.log_w[i] = -(i as f64) * 1e-3;
+        }
+        let rg = RangeGaussian::new(0.3, 0.1).unwrap();
+        let mut q = p.clone();
+        rg.weigh(&mut q, &o);
+        let norm: f64 = o.iter().map(|b| rg.consts(b).1).sum();
+        for i in 0..p.len() {
+            let mut w = p.log_w[i] + norm;
+            for b in &o {
+                let (dx, dy) = (b.beacon.x - p.x[i], b.beacon.y - p.y[i]);
+                let e = b.range_m - (dx * dx + dy * dy + b.dz_m * b.dz_m).sqrt();
+                w += rg.consts(b).0 * e * e;
+            }
+            assert_eq!(q.log_w[i].to_bits(), w.to_bits(), "range, particle {i}");
+        }
+        let rl = RssiLogNormal::new(4.0, 0.05, 50.0).unwrap();
+        let mut q = p.clone();
+        rl.weigh(&mut q, &o);
+        for i in 0..p.len() {
+            let mut w = p.log_w[i];
+            for b in &o {
+                let k = rl.consts(b);
+                let (dx, dy) = (b.beacon.x - p.x[i], b.beacon.y - p.y[i]);
+                let d2 = (dx * dx + dy * dy + b.dz_m * b.dz_m).max(MIN_RANGE_M * MIN_RANGE_M);
+                let e = k.c + k.slope * fastmath::ln(d2);
+                w += log_add_exp(k.ln_hit + k.k * e * e, k.ln_rand);
+            }
+            assert_eq!(q.log_w[i].to_bits(), w.to_bits(), "rssi, particle {i}");
         }
     }
 

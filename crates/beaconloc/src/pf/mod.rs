@@ -153,7 +153,8 @@ impl Particles {
         if (check[0] + check[1] + check[2] + check[3]).is_nan() || !max.is_finite() {
             return None;
         }
-        w.extend(lw.iter().map(|&v| fastmath::exp_neg(v - max)));
+        w.resize(n, 0.0);
+        exp_shifted(lw, max, w);
         let (mut s, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
         let mut chunks = w.chunks_exact(4);
         for c in &mut chunks {
@@ -190,6 +191,15 @@ impl Particles {
         match self.relative_weights(&mut w) {
             Some(s) => s.n_eff,
             None => self.len() as f64,
+        }
+    }
+}
+
+fastmath::multiversion! {
+    /// `w[i] = exp(lw[i] - max)` for `lw[i] <= max`.
+    fn exp_shifted(lw: &[f64], max: f64, w: &mut [f64]) {
+        for (w, &v) in w.iter_mut().zip(lw) {
+            *w = fastmath::exp_neg(v - max);
         }
     }
 }

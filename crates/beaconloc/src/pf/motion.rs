@@ -110,17 +110,35 @@ fn sample_odometry<R: rand::Rng + ?Sized>(p: &mut Particles, delta: &OdomDelta, 
     let blocks = p.x[..n].chunks_mut(NOISE_BLOCK).zip(p.y[..n].chunks_mut(NOISE_BLOCK)).zip(p.theta[..n].chunks_mut(NOISE_BLOCK));
     for ((xs, ys), ts) in blocks {
         let m = xs.len();
-        for j in 0..m {
-            noise[0][j] = StandardNormal.sample(rng);
-            noise[1][j] = StandardNormal.sample(rng);
-            noise[2][j] = StandardNormal.sample(rng);
+        let [n1, n2, n3] = &mut noise;
+        for ((a, b), c) in n1[..m].iter_mut().zip(&mut n2[..m]).zip(&mut n3[..m]) {
+            *a = StandardNormal.sample(rng);
+            *b = StandardNormal.sample(rng);
+            *c = StandardNormal.sample(rng);
         }
-        let [n1, n2, n3] = &noise;
-        let it = xs.iter_mut().zip(ys.iter_mut()).zip(ts.iter_mut()).zip(n1[..m].iter().zip(&n2[..m]).zip(&n3[..m]));
-        for (((x, y), t), ((&e1, &e2), &e3)) in it {
-            let r1 = delta.rot1 - sd[0] * e1;
-            let tr = delta.trans - sd[1] * e2;
-            let r2 = delta.rot2 - sd[2] * e3;
+        apply_odometry(xs, ys, ts, &n1[..m], &n2[..m], &n3[..m], delta, sd);
+    }
+}
+
+fastmath::multiversion! {
+    /// The branch-free half of [`sample_odometry`]: moves one block by the
+    /// drawn standard-normal noise `e1..e3` scaled by `sd`.
+    #[allow(clippy::too_many_arguments)]
+    fn apply_odometry(
+        xs: &mut [f64],
+        ys: &mut [f64],
+        ts: &mut [f64],
+        e1: &[f64],
+        e2: &[f64],
+        e3: &[f64],
+        delta: &OdomDelta,
+        sd: [f64; 3],
+    ) {
+        let it = xs.iter_mut().zip(ys.iter_mut()).zip(ts.iter_mut()).zip(e1.iter().zip(e2).zip(e3));
+        for (((x, y), t), ((&n1, &n2), &n3)) in it {
+            let r1 = delta.rot1 - sd[0] * n1;
+            let tr = delta.trans - sd[1] * n2;
+            let r2 = delta.rot2 - sd[2] * n3;
             let a = *t + r1;
             let (s, c) = fastmath::sin_cos(a);
             *x += tr * c;
@@ -323,6 +341,34 @@ mod tests {
         RandomWalk::new(0.1, 0.1).unwrap().predict(&mut p, &bad, f64::NAN, &mut rng);
         RandomWalk::new(0.1, 0.1).unwrap().predict(&mut p, &bad, -1.0, &mut rng);
         assert_eq!(p, before);
+    }
+
+    /// The blocked, dispatched (possibly AVX2) odometry sampler is
+    /// bit-identical to drawing and moving one particle at a time.
+    #[test]
+    fn odometry_sampler_is_bit_identical_to_scalar_reference() {
+        let n = 3 * NOISE_BLOCK + 17;
+        let mut p = Particles::with_len(n);
+        for i in 0..n {
+            p.x[i] = i as f64 * 0.01;
+            p.y[i] = -(i as f64) * 0.02;
+            p.theta[i] = wrap_angle(i as f64 * 0.1);
+        }
+        let d = OdomDelta { rot1: 0.2, trans: 0.7, rot2: -0.4 };
+        let m = BookOdometry::new([0.1, 0.02, 0.05, 0.01]).unwrap();
+        let sd = m.noise_sd(&d);
+        let mut q = p.clone();
+        m.predict(&mut q, &d, 1.0, &mut seeded_rng(21));
+        let mut rng = seeded_rng(21);
+        for i in 0..n {
+            let e: [f64; 3] = [StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng)];
+            let a = p.theta[i] + (d.rot1 - sd[0] * e[0]);
+            let tr = d.trans - sd[1] * e[1];
+            let (s, c) = fastmath::sin_cos(a);
+            assert_eq!(q.x[i].to_bits(), (p.x[i] + tr * c).to_bits(), "x {i}");
+            assert_eq!(q.y[i].to_bits(), (p.y[i] + tr * s).to_bits(), "y {i}");
+            assert_eq!(q.theta[i].to_bits(), fastmath::wrap_pi(a + (d.rot2 - sd[2] * e[2])).to_bits(), "theta {i}");
+        }
     }
 
     #[test]
