@@ -23,6 +23,7 @@ pub mod fingerprint;
 pub mod geometry;
 pub mod metrics;
 pub mod pathloss;
+pub mod pf;
 pub mod scenario;
 
 pub use beacon::{Beacon, BeaconId};
