@@ -25,6 +25,7 @@ pub mod metrics;
 pub mod pathloss;
 pub mod pf;
 pub mod scenario;
+pub mod sim;
 
 pub use beacon::{Beacon, BeaconId};
 pub use error::Error;
