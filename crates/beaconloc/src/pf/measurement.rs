@@ -183,6 +183,10 @@ struct RssiConsts {
     ln_hit: f64,
     /// `ln(eps / span)`, `-inf` when `eps = 0`.
     ln_rand: f64,
+    /// `(1 - eps) / (sigma sqrt(2 pi))`.
+    hit: f64,
+    /// `eps / span`.
+    rand: f64,
     /// `rssi - rssi_at_1m`: the residual is `c + 5 n log10(d^2)`.
     c: f64,
     /// `5 n / ln 10`.
@@ -211,19 +215,12 @@ impl RssiLogNormal {
             k: -0.5 / (s * s),
             ln_hit: ((1.0 - self.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt())).ln(),
             ln_rand: (self.outlier_weight / self.outlier_span_db).ln(),
+            hit: (1.0 - self.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt()),
+            rand: self.outlier_weight / self.outlier_span_db,
             c: o.rssi_dbm - o.model.rssi_at_1m_dbm,
             slope: 5.0 * o.model.exponent / std::f64::consts::LN_10,
         }
     }
-}
-
-/// `ln(e^a + e^b)` for `a` finite and `b` finite or `-inf`, with the fast
-/// `exp`/`ln`; exact to a few ulp.
-#[inline(always)]
-fn log_add_exp(a: f64, b: f64) -> f64 {
-    let hi = a.max(b);
-    let lo = a.min(b);
-    hi + fastmath::ln(1.0 + fastmath::exp_neg(lo - hi))
 }
 
 impl MeasurementModel for RssiLogNormal {
@@ -255,28 +252,53 @@ impl MeasurementModel for RssiLogNormal {
     }
 }
 
+/// How many beacons' mixture likelihoods [`RssiLogNormal::weigh`] may
+/// multiply before taking one `ln`: each factor lies in
+/// `[eps / span, hit + eps / span]`, and the product must stay a normal f64.
+fn rssi_group_size(k: &RssiConsts) -> usize {
+    let worst = k.ln_rand.abs().max((k.hit + k.rand).ln().abs()).max(1.0);
+    ((700.0 / worst) as usize).clamp(1, 8)
+}
+
 fastmath::multiversion! {
-    /// The block loop of [`RssiLogNormal::weigh`].
+    /// The block loop of [`RssiLogNormal::weigh`]. With an outlier term the
+    /// per-beacon likelihoods `hit exp(-e^2 / 2 sigma^2) + eps / span` are
+    /// multiplied in groups and one `ln` is taken per group, instead of one
+    /// `ln(e^a + e^b)` (an `exp` and a `ln`) per beacon.
     fn rssi_weigh(m: &RssiLogNormal, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
         let min_sq = MIN_RANGE_M * MIN_RANGE_M;
+        let mut prod = [1.0f64; BLOCK];
         for ((xb, yb), wb) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(lws.chunks_mut(BLOCK)) {
-            for o in obs.iter().filter(|o| o.rssi_usable()) {
-                let k = m.consts(o);
-                let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
-                if m.outlier_weight == 0.0 {
+            if m.outlier_weight == 0.0 {
+                for o in obs.iter().filter(|o| o.rssi_usable()) {
+                    let k = m.consts(o);
+                    let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
                     for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
                         let dx = bx - x;
                         let dy = by - y;
                         let e = k.c + k.slope * fastmath::ln((dx * dx + dy * dy + dz2).max(min_sq));
                         *w += k.ln_hit + k.k * e * e;
                     }
-                } else {
-                    for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
+                }
+                continue;
+            }
+            let prod = &mut prod[..wb.len()];
+            let mut usable = obs.iter().filter(|o| o.rssi_usable()).peekable();
+            while let Some(first) = usable.peek() {
+                let group = rssi_group_size(&m.consts(first));
+                prod.fill(1.0);
+                for o in usable.by_ref().take(group) {
+                    let k = m.consts(o);
+                    let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
+                    for ((p, &x), &y) in prod.iter_mut().zip(xb).zip(yb) {
                         let dx = bx - x;
                         let dy = by - y;
                         let e = k.c + k.slope * fastmath::ln((dx * dx + dy * dy + dz2).max(min_sq));
-                        *w += log_add_exp(k.ln_hit + k.k * e * e, k.ln_rand);
+                        *p *= k.hit * fastmath::exp_neg(k.k * e * e) + k.rand;
                     }
+                }
+                for (w, &p) in wb.iter_mut().zip(prod.iter()) {
+                    *w += fastmath::ln(p);
                 }
             }
         }
@@ -373,19 +395,35 @@ mod tests {
             assert_eq!(q.log_w[i].to_bits(), w.to_bits(), "range, particle {i}");
         }
         let rl = RssiLogNormal::new(4.0, 0.05, 50.0).unwrap();
+        assert_eq!(rssi_group_size(&rl.consts(&o[0])), 8);
         let mut q = p.clone();
         rl.weigh(&mut q, &o);
         for i in 0..p.len() {
-            let mut w = p.log_w[i];
+            let mut prod = 1.0;
             for b in &o {
                 let k = rl.consts(b);
                 let (dx, dy) = (b.beacon.x - p.x[i], b.beacon.y - p.y[i]);
                 let d2 = (dx * dx + dy * dy + b.dz_m * b.dz_m).max(MIN_RANGE_M * MIN_RANGE_M);
                 let e = k.c + k.slope * fastmath::ln(d2);
-                w += log_add_exp(k.ln_hit + k.k * e * e, k.ln_rand);
+                prod *= k.hit * fastmath::exp_neg(k.k * e * e) + k.rand;
             }
-            assert_eq!(q.log_w[i].to_bits(), w.to_bits(), "rssi, particle {i}");
+            assert_eq!(q.log_w[i].to_bits(), (p.log_w[i] + fastmath::ln(prod)).to_bits(), "rssi, particle {i}");
         }
+    }
+
+    /// Many beacons with a tiny outlier density: the grouping keeps the
+    /// products finite and the result matches the per-beacon sum.
+    #[test]
+    fn many_beacons_do_not_underflow() {
+        let o: Vec<BeaconObs> = (0..40).map(|i| obs(i as f64, 0.0, 0.0, -150.0, 1.0)).collect();
+        let m = RssiLogNormal::new(0.5, 1e-12, 100.0).unwrap();
+        assert!(rssi_group_size(&m.consts(&o[0])) < 40);
+        let mut p = Particles::with_len(3);
+        p.log_w.fill(0.0);
+        m.weigh(&mut p, &o);
+        let expected = m.log_likelihood(0.0, 0.0, &o);
+        assert!(expected.is_finite());
+        assert!((p.log_w[0] - expected).abs() < 1e-9 * expected.abs(), "{} vs {expected}", p.log_w[0]);
     }
 
     #[test]

@@ -32,17 +32,27 @@ pub trait Resampler {
 }
 
 /// The sum of the weights, or `None` when it is not positive and finite, in
-/// which case `out` already holds the evenly spread fallback.
+/// which case `out` already holds the evenly spread fallback. Leaves `out`
+/// alone otherwise (callers clear or overwrite it).
 fn total_or_fallback(weights: &[f64], n: usize, out: &mut Vec<usize>) -> Option<f64> {
-    out.clear();
-    let total: f64 = weights.iter().sum();
     if weights.is_empty() || n == 0 {
+        out.clear();
         return None;
     }
+    // Four accumulators: the sum is otherwise one long dependency chain.
+    let mut acc = [0.0f64; 4];
+    let mut chunks = weights.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k];
+        }
+    }
+    let total = (acc[0] + acc[1]) + (acc[2] + acc[3]) + chunks.remainder().iter().sum::<f64>();
     if total.is_finite() && total > 0.0 {
         Some(total)
     } else {
         let m = weights.len();
+        out.clear();
         out.extend((0..n).map(|j| j * m / n));
         None
     }
@@ -120,6 +130,7 @@ impl Resampler for Stratified {
     fn resample_n<R: rand::Rng + ?Sized>(&self, weights: &[f64], n: usize, out: &mut Vec<usize>, rng: &mut R) {
         let Some(total) = total_or_fallback(weights, n, out) else { return };
         let step = total / n as f64;
+        out.clear();
         out.reserve(n);
         walk_sorted(weights, n, out, |j| (j as f64 + rng.random::<f64>()) * step);
     }
@@ -194,6 +205,7 @@ impl Resampler for Multinomial {
     fn resample_n<R: rand::Rng + ?Sized>(&self, weights: &[f64], n: usize, out: &mut Vec<usize>, rng: &mut R) {
         let Some(total) = total_or_fallback(weights, n, out) else { return };
         out.resize(n, 0);
+        out.truncate(n);
         fill_descending(weights.len(), out, n, total, |_| 0, |i| weights[i], rng);
     }
 }
@@ -216,6 +228,7 @@ impl Resampler for Residual {
             frac_total += v - v.floor();
         }
         out.resize(n, 0);
+        out.truncate(n);
         let k = n.saturating_sub(floors);
         fill_descending(weights.len(), out, k, frac_total, |i| (weights[i] * scale) as usize, |i| {
             let v = weights[i] * scale;
