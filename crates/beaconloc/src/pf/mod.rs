@@ -175,8 +175,18 @@ impl Particles {
     /// The normalized linear weights (equal when degenerate, see
     /// [`Particles::normalize_into`]).
     pub fn normalized_weights(&self) -> Vec<f64> {
-        let mut w = Vec::with_capacity(self.len());
-        self.clone().normalize_into(&mut w);
+        let n = self.len();
+        let mut w = Vec::with_capacity(n);
+        match self.relative_weights(&mut w) {
+            Some(s) => {
+                let inv = 1.0 / s.sum;
+                w.iter_mut().for_each(|v| *v *= inv);
+            }
+            None => {
+                w.clear();
+                w.resize(n, 1.0 / n.max(1) as f64);
+            }
+        }
         w
     }
 
@@ -598,6 +608,10 @@ impl ParticleFilter {
         rng: &mut R,
     ) -> UpdateOutcome {
         let n = self.particles.len();
+        if self.scratch.len() != n {
+            // Only if a custom motion model changed the set's size.
+            self.scratch = Particles::with_len(n);
+        }
         model.weigh(&mut self.particles, obs);
         let Some(sums) = self.particles.relative_weights(&mut self.weights) else {
             self.particles.reset_weights();
