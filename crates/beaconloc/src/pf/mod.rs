@@ -628,9 +628,9 @@ impl ParticleFilter {
 
         let mut k = 0;
         if self.cfg.augmented() {
-            // Bias-corrected averages: the k-th sample since the start or the
-            // last injection gets weight max(alpha, 1/k), so early on they
-            // are plain means rather than being dragged towards a zero start.
+            // Bias-corrected averages: the k-th sample since initialization
+            // gets weight max(alpha, 1/k), so early on they are plain means
+            // rather than being dragged towards a zero start.
             self.n_averaged += 1;
             let k_inv = 1.0 / self.n_averaged as f64;
             let (s, f) = (self.cfg.alpha_slow.max(k_inv), self.cfg.alpha_fast.max(k_inv));
