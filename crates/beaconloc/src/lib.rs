@@ -20,6 +20,7 @@ pub mod error;
 pub mod geometry;
 pub mod pathloss;
 pub mod scenario;
+pub mod trilat;
 
 pub use beacon::{Beacon, BeaconId};
 pub use error::Error;
