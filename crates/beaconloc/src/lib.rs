@@ -25,7 +25,9 @@ pub mod metrics;
 pub mod pathloss;
 pub mod pf;
 pub mod scenario;
+pub mod locate;
 pub mod sim;
+pub mod trilat;
 
 pub use beacon::{Beacon, BeaconId};
 pub use error::Error;

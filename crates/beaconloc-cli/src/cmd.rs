@@ -1,0 +1,282 @@
+//! The subcommands.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, PathLossFit};
+use beaconloc::locate::{self, resolve_models, Method, ModelSource};
+use beaconloc::metrics;
+use beaconloc::pf::ThesisOdometry;
+use beaconloc::sim;
+use beaconloc::{PathLossModel, PoseEstimate, Scenario};
+
+use crate::config::{self, CalibrateArgs, Cli, Command, DemoArgs, EvaluateArgs, LocateArgs, SimulateArgs, Tuning};
+use crate::progress::Bar;
+use crate::table;
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Demo(a) => demo(a),
+        Command::Locate(a) => locate_cmd(a),
+        Command::Evaluate(a) => evaluate_cmd(a),
+        Command::Calibrate(a) => calibrate_cmd(a),
+        Command::Simulate(a) => simulate_cmd(a),
+    }
+}
+
+fn load(dir: &Path) -> Result<Scenario> {
+    let (s, report) =
+        beaconloc_io::read_scenario(dir).with_context(|| format!("reading scenario {}", dir.display()))?;
+    let text = report.to_string();
+    if !text.trim().is_empty() {
+        eprint!("{text}");
+        if !text.ends_with('\n') {
+            eprintln!();
+        }
+    }
+    Ok(s)
+}
+
+/// Models for every beacon, printed to stderr with where each came from.
+fn models_for(s: &Scenario, tuning: &Tuning) -> Result<Vec<PathLossModel>> {
+    let (calibrate, default, forced) = tuning.models()?;
+    let resolved: Vec<(PathLossModel, ModelSource)> = if forced {
+        s.beacons.iter().map(|_| (default, ModelSource::Default)).collect()
+    } else {
+        resolve_models(s, default, calibrate)
+    };
+    for (b, (m, src)) in s.beacons.iter().zip(&resolved) {
+        eprintln!(
+            "beacon {}: rssi_at_1m = {:.2} dBm, n = {:.3} ({})",
+            b.id,
+            m.rssi_at_1m_dbm,
+            m.exponent,
+            if forced { "--thesis-model".to_string() } else { src.to_string() }
+        );
+    }
+    Ok(resolved.into_iter().map(|(m, _)| m).collect())
+}
+
+/// Runs every (method, filter) pair; prints what gave no fix.
+fn run_all(s: &Scenario, methods: &[Method], filters: &str, tuning: &Tuning, models: &[PathLossModel]) -> Result<Vec<PoseEstimate>> {
+    let mut all = Vec::new();
+    for f in config::filters(filters)? {
+        let cfg = tuning.locate_config(f)?;
+        for m in methods {
+            if matches!(m, Method::Knn { .. }) && s.fingerprints.is_empty() {
+                eprintln!("{}: skipped, the scenario has no fingerprints.csv", m.label());
+                continue;
+            }
+            let label = format!("{}_{}", m.label(), f.label());
+            let mut bar = Bar::new(&label);
+            let (poses, stats) = locate::locate(s, *m, models, &cfg, &mut bar).with_context(|| format!("method {label}"))?;
+            drop(bar);
+            let mut notes = Vec::new();
+            for (why, n) in &stats.no_fix {
+                notes.push(format!("{n} x no fix: {why}"));
+            }
+            if stats.outside_area > 0 {
+                notes.push(format!("{} fixes flagged outside the beacons' area", stats.outside_area));
+            }
+            if stats.pf_weight_resets > 0 {
+                notes.push(format!("{} weight collapses reset", stats.pf_weight_resets));
+            }
+            if stats.dropped_samples > 0 {
+                notes.push(format!("{} out-of-order samples dropped", stats.dropped_samples));
+            }
+            eprintln!("{label}: {} estimates{}{}", poses.len(), if notes.is_empty() { "" } else { "; " }, notes.join("; "));
+            all.extend(poses);
+        }
+    }
+    Ok(all)
+}
+
+fn locate_cmd(a: LocateArgs) -> Result<()> {
+    let s = load(&a.scenario)?;
+    let methods = config::methods(&a.method)?;
+    let models = models_for(&s, &a.tuning)?;
+    let poses = run_all(&s, &methods, &a.filter, &a.tuning, &models)?;
+    let out = a.out.unwrap_or_else(|| a.scenario.join("poses.csv"));
+    beaconloc_io::write_poses(&out, &poses).with_context(|| format!("writing {}", out.display()))?;
+    eprintln!("wrote {}: {} rows", out.display(), poses.len());
+    Ok(())
+}
+
+fn evaluate_cmd(a: EvaluateArgs) -> Result<()> {
+    let s = load(&a.scenario)?;
+    if s.truth.is_empty() {
+        bail!("{}: truth.csv is missing or empty; evaluation needs ground truth", a.scenario.display());
+    }
+    let poses = beaconloc_io::read_poses(&a.poses).with_context(|| format!("reading {}", a.poses.display()))?;
+    let results = metrics::evaluate(&s.truth, &poses);
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let name = a.scenario.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        writeln!(out, "{}", serde_json::to_string_pretty(&table::accuracy_json(&name, &results))?)?;
+    } else {
+        write!(out, "{}", table::accuracy(&results))?;
+    }
+    Ok(())
+}
+
+fn fit_label(f: &PathLossFit) -> String {
+    if f.conditioning.ok {
+        "ok".into()
+    } else {
+        format!("ILL-CONDITIONED: {}", f.conditioning.reasons.join("; "))
+    }
+}
+
+fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
+    let s = load(&a.scenario)?;
+    if s.calibration.is_empty() {
+        bail!("{}: calibration.csv is missing or empty; calibration needs it", a.scenario.display());
+    }
+    if !(a.outlier_k.is_finite() && a.outlier_k > 0.0) {
+        return Err(anyhow::Error::new(config::UsageError(format!("--outlier-k {} must be > 0", a.outlier_k))));
+    }
+    let mut beacons = s.beacons.clone();
+    let mut json = Vec::new();
+    let mut out = std::io::stdout().lock();
+    let samples_of = |b: Option<usize>| -> Vec<(f64, f64)> {
+        s.calibration.iter().filter(|c| b.is_none_or(|b| c.beacon == b)).map(|c| (c.distance_m, c.rssi_dbm)).collect()
+    };
+    let pooled = samples_of(None);
+    let mut rows: Vec<(String, Vec<(f64, f64)>, Option<usize>)> = s
+        .beacons
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.id.to_string(), samples_of(Some(i)), Some(i)))
+        .collect();
+    rows.push(("(pooled)".into(), pooled, None));
+    if !a.json {
+        writeln!(out, "{:<20} {:>5} {:<10} {:>10} {:>7} {:>9}  conditioning", "beacon", "n", "fit", "rssi@1m", "n_exp", "sigma_dB")?;
+    }
+    for (name, samples, idx) in rows {
+        if samples.is_empty() {
+            writeln!(out, "{name:<20} no calibration samples")?;
+            continue;
+        }
+        let ls = fit_least_squares(&samples, a.outlier_k);
+        let tp = fit_two_point(&samples);
+        let polys: Vec<_> = [2usize, 3].iter().map(|&o| (o, fit_polynomial(&samples, o))).collect();
+        for (fname, fit) in [("ls", &ls), ("two-point", &tp)] {
+            match fit {
+                Ok(f) => {
+                    if a.json {
+                        json.push(serde_json::json!({"beacon": name, "fit": fname, "rssi_at_1m": f.model.rssi_at_1m_dbm,
+                            "path_loss_exponent": f.model.exponent, "residual_sigma_db": f.residual_sigma_db,
+                            "used": f.n_used, "rejected": f.n_rejected, "ok": f.conditioning.ok, "reasons": f.conditioning.reasons}));
+                    } else {
+                        writeln!(out, "{:<20} {:>5} {:<10} {:>10.2} {:>7.3} {:>9.2}  {}", name, f.n_used, fname,
+                            f.model.rssi_at_1m_dbm, f.model.exponent, f.residual_sigma_db, fit_label(f))?;
+                    }
+                }
+                Err(e) => writeln!(out, "{name:<20} {fname}: no fit: {e}")?,
+            }
+        }
+        for (o, p) in &polys {
+            match p {
+                Ok(p) if !a.json => writeln!(out, "{:<20} {:>5} {:<10} {:>10} {:>7} {:>9.2}  coefficients {:?}", name, samples.len(),
+                    format!("poly{o}"), "", "", p.residual_sigma_db, p.coeffs.iter().map(|c| (c * 1e4).round() / 1e4).collect::<Vec<_>>())?,
+                Ok(p) => json.push(serde_json::json!({"beacon": name, "fit": format!("poly{o}"), "coefficients": p.coeffs, "residual_sigma_db": p.residual_sigma_db})),
+                Err(e) => writeln!(out, "{name:<20} poly{o}: no fit: {e}")?,
+            }
+        }
+        if let Some(i) = idx {
+            let chosen = if a.fit == "two-point" { &tp } else { &ls };
+            match chosen {
+                Ok(f) if f.conditioning.ok => beacons[i].model = Some(f.model),
+                Ok(f) => eprintln!("beacon {name}: {} fit not written ({}); keeping its previous model", a.fit, fit_label(f)),
+                Err(e) => eprintln!("beacon {name}: no fit ({e}); keeping its previous model"),
+            }
+        }
+    }
+    if a.fit != "ls" && a.fit != "two-point" {
+        return Err(anyhow::Error::new(config::UsageError(format!("--fit `{}` (valid: ls, two-point)", a.fit))));
+    }
+    if a.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&json)?)?;
+    }
+    let dest: PathBuf = if a.in_place {
+        a.scenario.join("beacons.csv")
+    } else {
+        a.out.unwrap_or_else(|| a.scenario.join("beacons.calibrated.csv"))
+    };
+    beaconloc_io::write_beacons(&dest, &beacons).with_context(|| format!("writing {}", dest.display()))?;
+    eprintln!("wrote {}", dest.display());
+    Ok(())
+}
+
+fn simulate_preset(name: &str, seed: u64) -> Result<(Scenario, sim::SimTruth)> {
+    let cfg = match name {
+        "thesis-lab" => sim::thesis_lab(),
+        other => return Err(anyhow::Error::new(config::UsageError(format!("--preset `{other}` (valid: thesis-lab)")))),
+    };
+    let noise = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005])?;
+    let mut rng = beaconloc::seeded_rng(seed);
+    Ok(sim::simulate(&cfg, &noise, &mut rng)?)
+}
+
+fn simulate_cmd(a: SimulateArgs) -> Result<()> {
+    if a.out.join("beacons.csv").exists() {
+        bail!("{} already holds a scenario (beacons.csv); choose another --out", a.out.display());
+    }
+    let (s, truth) = simulate_preset(&a.preset, a.seed)?;
+    beaconloc_io::write_scenario(&a.out, &s).with_context(|| format!("writing {}", a.out.display()))?;
+    eprintln!(
+        "wrote {}: {} beacons, {} of {} advertisements received, {} truth rows, {} odometry rows",
+        a.out.display(),
+        s.beacons.len(),
+        truth.received,
+        truth.advertisements,
+        s.truth.len(),
+        s.odom.len()
+    );
+    Ok(())
+}
+
+fn demo(a: DemoArgs) -> Result<()> {
+    let (s, _truth) = simulate_preset("thesis-lab", a.seed)?;
+    let mut tuning = default_tuning();
+    tuning.seed = a.seed;
+    eprintln!("beaconloc demo: the thesis's lab (experiment 5.5), simulated with seed {}", a.seed);
+    let models = models_for(&s, &tuning)?;
+    let mut poses = run_all(&s, &Method::all(), "ab", &tuning, &models)?;
+    // The thesis's hand-tuned model (a = 50, b = 50) for every beacon.
+    let mut hand = tuning.clone();
+    hand.thesis_model = Some("50,50".into());
+    let hand_models = models_for(&s, &hand)?;
+    for mut p in run_all(&s, &[Method::Trilateration(beaconloc::trilat::Solver::GaussNewton)], "ab", &hand, &hand_models)? {
+        p.method = format!("{}_hand-tuned-50-50", p.method);
+        poses.push(p);
+    }
+    let results = metrics::evaluate(&s.truth, &poses);
+    if let Some(dir) = &a.out {
+        beaconloc_io::write_scenario(dir, &s).with_context(|| format!("writing {}", dir.display()))?;
+        let p = dir.join("poses.csv");
+        beaconloc_io::write_poses(&p, &poses).with_context(|| format!("writing {}", p.display()))?;
+        eprintln!("wrote {} and {}", dir.display(), p.display());
+    }
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&table::accuracy_json("demo:thesis-lab", &results))?)?;
+    } else {
+        writeln!(out, "Position error against ground truth, m (thesis lab, 3 beacons, 11 parked points, seed {}):", a.seed)?;
+        write!(out, "{}", table::accuracy(&results))?;
+    }
+    Ok(())
+}
+
+/// The defaults of `beaconloc locate`, for the demo.
+pub fn default_tuning() -> Tuning {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        t: Tuning,
+    }
+    Wrap::parse_from(["demo"]).t
+}

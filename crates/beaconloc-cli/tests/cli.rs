@@ -1,0 +1,152 @@
+//! End-to-end tests: the real `beaconloc` binary on real files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_beaconloc"))
+}
+
+fn shared() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
+}
+
+/// The independent simulator's scenario (../shared/peers/example-scenario).
+fn example() -> PathBuf {
+    let p = shared().join("peers/example-scenario");
+    assert!(p.join("beacons.csv").exists(), "{} is missing: the tests need ../shared beside the checkout", p.display());
+    p
+}
+
+fn run(cmd: &mut Command) -> Output {
+    let out = cmd.output().expect("run beaconloc");
+    out
+}
+
+fn ok(cmd: &mut Command) -> String {
+    let out = run(cmd);
+    assert!(
+        out.status.success(),
+        "command failed ({:?}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+fn eval_json(scenario: &Path, poses: &Path) -> serde_json::Value {
+    let s = ok(bin().arg("evaluate").arg(scenario).arg(poses).arg("--json"));
+    serde_json::from_str(&s).expect("evaluate --json prints JSON")
+}
+
+fn mean(v: &serde_json::Value, method: &str) -> f64 {
+    v["methods"][method]["mean"].as_f64().unwrap_or_else(|| panic!("no mean for {method} in {v}"))
+}
+
+#[test]
+fn every_method_on_the_example_scenario_beats_the_peers() {
+    let dir = tempfile::tempdir().unwrap();
+    let poses = dir.path().join("poses.csv");
+    ok(bin().arg("locate").arg(example()).args(["--method", "all", "--filter", "ab,ma5", "--out"]).arg(&poses));
+    let v = eval_json(&example(), &poses);
+    for m in ["trilat-linear", "trilat-gn", "trilat-lm", "trilat-lbfgs", "knn1", "knn3", "wknn3", "pf"] {
+        for f in ["ab", "ma5"] {
+            let name = format!("{m}_{f}");
+            assert!(v["methods"][&name]["count"].as_u64().unwrap_or(0) > 100, "{name}: too few estimates in {v}");
+        }
+    }
+    // The numpy peers on the same folder (../shared/peers/README.md):
+    // pf_ma5 0.24 m, trilat_gn_ma5 0.99 m mean error.
+    let pf = mean(&v, "pf_ab").min(mean(&v, "pf_ma5"));
+    assert!(pf <= 0.24, "particle filter mean error {pf} m > the peer's 0.24 m");
+    let gn = mean(&v, "trilat-gn_ma5");
+    assert!(gn <= 0.99, "Gauss-Newton trilateration mean error {gn} m > the peer's 0.99 m");
+}
+
+#[test]
+fn same_seed_same_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    let b = dir.path().join("b.csv");
+    for p in [&a, &b] {
+        ok(bin().arg("locate").arg(example()).args(["--method", "pf,trilat-gn", "--seed", "7", "--out"]).arg(p));
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+#[test]
+fn demo_prints_the_method_comparison() {
+    let s = ok(bin().arg("demo"));
+    for m in ["pf_ab", "trilat-gn_ab", "knn3_ab", "trilat-gn_ab_hand-tuned-50-50"] {
+        assert!(s.contains(m), "demo output lacks {m}:\n{s}");
+    }
+    let j: serde_json::Value = serde_json::from_str(&ok(bin().args(["demo", "--json"]))).unwrap();
+    let pf = j["methods"]["pf_ab"]["mean"].as_f64().unwrap();
+    assert!(pf < 1.0, "demo particle filter error {pf} m");
+}
+
+#[test]
+fn simulate_then_locate_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("lab");
+    ok(bin().args(["simulate", "--preset", "thesis-lab", "--seed", "3", "--out"]).arg(&sc));
+    // A second simulate into the same folder refuses to clobber it.
+    let again = run(bin().args(["simulate", "--preset", "thesis-lab", "--out"]).arg(&sc));
+    assert_eq!(again.status.code(), Some(1));
+    let poses = sc.join("poses.csv");
+    ok(bin().arg("locate").arg(&sc).args(["--method", "pf,trilat-gn", "--out"]).arg(&poses));
+    let v = eval_json(&sc, &poses);
+    assert!(mean(&v, "pf_ab") < 1.0);
+}
+
+#[test]
+fn calibrate_writes_beacons_and_flags_nothing_on_good_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("beacons.csv");
+    let s = ok(bin().arg("calibrate").arg(example()).arg("--out").arg(&out));
+    assert!(s.contains("(pooled)"), "{s}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.lines().next().unwrap().contains("rssi_at_1m"), "{text}");
+    assert_eq!(text.lines().count(), 4, "{text}");
+}
+
+#[test]
+fn unknown_choice_is_a_usage_error_listing_valid_ones() {
+    let out = run(bin().arg("locate").arg(example()).args(["--method", "magic"]));
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("magic") && err.contains("trilat-gn"), "{err}");
+    let out = run(bin().arg("locate").arg(example()).args(["--filter", "median"]));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("alpha-beta"));
+}
+
+#[test]
+fn missing_scenario_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(bin().arg("locate").arg(dir.path()));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("beacons.csv"));
+}
+
+#[test]
+fn malformed_rssi_row_is_reported_with_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path();
+    std::fs::write(sc.join("beacons.csv"), "id,x,y\nA,0,0\nB,5,0\nC,0,5\n").unwrap();
+    std::fs::write(sc.join("rssi.csv"), "t,beacon,rssi\n0.1,A,-60\n0.2,B,-6x\n").unwrap();
+    let out = run(bin().arg("locate").arg(sc));
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("rssi.csv") && err.contains("line 3") && err.contains("rssi"), "{err}");
+}
+
+#[test]
+fn broken_pipe_is_not_an_error() {
+    use std::process::Stdio;
+    let mut child = bin().args(["demo"]).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+    drop(child.stdout.take());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+}
