@@ -112,15 +112,7 @@ proptest! {
     fn gauss_newton_and_lm_agree_with_lbfgs_on_noisy_ranges(
         (beacons, truth) in layout(), seed: u64, weighted: bool,
     ) {
-        let mut rng = seeded_rng(seed);
-        let obs: Vec<RangeObs> = beacons
-            .iter()
-            .map(|b| {
-                let sigma = rng.random_range(0.05..0.4);
-                let noise: f64 = rng.sample(StandardNormal);
-                RangeObs::new(*b, (b.distance(&truth) + sigma * noise).max(0.0), sigma).unwrap()
-            })
-            .collect();
+        let obs = noisy_obs(&beacons, truth, seed);
         let reference = solve(&obs, &TrilatConfig { weighted, ..cfg(Solver::Lbfgs) }).unwrap();
         for s in [Solver::GaussNewton, Solver::LevenbergMarquardt] {
             let fix = solve(&obs, &TrilatConfig { weighted, ..cfg(s) }).unwrap();
@@ -231,5 +223,77 @@ fn same_input_gives_same_fix() {
         .collect();
     for s in Solver::ALL {
         assert_eq!(solve(&obs, &cfg(s)), solve(&obs, &cfg(s)));
+    }
+}
+
+/// Noisy observations drawn the way the noisy-agreement property draws them.
+fn noisy_obs(beacons: &[Point2], truth: Point2, seed: u64) -> Vec<RangeObs> {
+    let mut rng = seeded_rng(seed);
+    beacons
+        .iter()
+        .map(|b| {
+            let sigma = rng.random_range(0.05..0.4);
+            let noise: f64 = rng.sample(StandardNormal);
+            RangeObs::new(*b, (b.distance(&truth) + sigma * noise).max(0.0), sigma).unwrap()
+        })
+        .collect()
+}
+
+/// Regression: plain Gauss-Newton overshot back and forth when a range to a
+/// nearby beacon (1.08 m) disagreed with the others, and used all 200
+/// iterations without converging; the parabolic step control fixes it.
+#[test]
+fn r_gauss_newton_overshoots_next_to_a_beacon() {
+    let beacons = [
+        Point2::new(11.660410008786446, 13.00898782550657),
+        Point2::new(13.251941969926676, 7.270436268922676),
+        Point2::new(17.70990811034977, 5.995305801234821),
+    ];
+    let obs = noisy_obs(&beacons, Point2::new(12.400400123324305, 12.062949953218448), 155926642954749599);
+    let gn = solve(&obs, &cfg(Solver::GaussNewton)).unwrap();
+    let lm = solve(&obs, &cfg(Solver::LevenbergMarquardt)).unwrap();
+    assert!(gn.converged && gn.iterations < 20, "{gn:?}");
+    assert!(gn.position.distance(&lm.position) < 1e-7, "{gn:?} vs {lm:?}");
+}
+
+/// Regression: L-BFGS's first step (a unit step along the raw gradient)
+/// jumped from a poor linearized start into another basin of the cost
+/// (residual rms 0.93 m instead of 0.23 m); whitening by `J^T W J` fixes it.
+#[test]
+fn r_lbfgs_first_step_jumps_to_another_basin() {
+    let beacons = [
+        Point2::new(11.968043625333888, 5.3159515649370235),
+        Point2::new(8.221455274149925, 14.902822737942342),
+        Point2::new(16.482951899531265, 2.4562158421698133),
+        Point2::new(9.118647101734716, 14.402582163859392),
+    ];
+    let obs = noisy_obs(&beacons, Point2::new(7.519727317665628, 10.1065180797414), 13534434814450052488);
+    let unweighted = |s| TrilatConfig { weighted: false, ..cfg(s) };
+    let lbfgs = solve(&obs, &unweighted(Solver::Lbfgs)).unwrap();
+    let gn = solve(&obs, &unweighted(Solver::GaussNewton)).unwrap();
+    assert!(lbfgs.position.distance(&gn.position) < 1e-6, "{lbfgs:?} vs {gn:?}");
+    assert!(lbfgs.residual_rms_m < 0.3, "{lbfgs:?}");
+}
+
+/// Regression: on this wildly inconsistent input the More-Thuente line
+/// search cycled forever (argmin's line-search executor has no iteration
+/// limit, argmin issue #497). A coarser bracket tolerance and an evaluation
+/// budget make every L-BFGS solve end; whatever it returns must be finite.
+#[test]
+fn r_lbfgs_line_search_never_ends() {
+    let obs = [
+        RangeObs::new(Point2::new(4736.469481283959, 6071.748773002721), 867.4360598704967, 807.8465792485536),
+        RangeObs::new(Point2::new(1480.046039593899, -4076.7021316619002), 15.836633947208245, 6.037111721742303),
+        RangeObs::new(Point2::new(-5425.869164335806, 7433.18182479548), 5728.305014082475, 152.3215207256721),
+        RangeObs::new(Point2::new(-4347.616602952993, 8469.959009956008), 849.1782532626013, 455.03969491310573),
+    ]
+    .map(Result::unwrap);
+    let cfg = TrilatConfig { weighted: false, ..TrilatConfig::new(Solver::Lbfgs) };
+    match solve(&obs, &cfg) {
+        Ok(fix) => {
+            assert!(fix.position.is_finite() && fix.covariance.xx.is_finite(), "{fix:?}");
+            assert!(fix.iterations <= cfg.max_iterations);
+        }
+        Err(e) => assert_eq!(e, NoFix::Diverged),
     }
 }

@@ -259,7 +259,8 @@ pub enum NoFix {
         need: usize,
     },
     /// The beacons lie on a line (or at one point): the fix is ambiguous
-    /// (mirror images across the line).
+    /// (mirror images across the line). The test: the smallest eigenvalue of
+    /// the beacons' scatter matrix is below 1e-6 of the largest.
     #[error("beacons are collinear or coincident: the position is ambiguous")]
     Collinear,
     /// A beacon position, height, range or sigma is NaN or infinite.
