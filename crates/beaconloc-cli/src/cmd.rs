@@ -19,7 +19,7 @@ use crate::table;
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo(a) => demo(a),
-        Command::Locate(a) => locate_cmd(a),
+        Command::Locate(a) => locate_cmd(*a),
         Command::Evaluate(a) => evaluate_cmd(a),
         Command::Calibrate(a) => calibrate_cmd(a),
         Command::Simulate(a) => simulate_cmd(a),
@@ -144,7 +144,9 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
         s.calibration.iter().filter(|c| b.is_none_or(|b| c.beacon == b)).map(|c| (c.distance_m, c.rssi_dbm)).collect()
     };
     let pooled = samples_of(None);
-    let mut rows: Vec<(String, Vec<(f64, f64)>, Option<usize>)> = s
+    // (label, samples, beacon index; None for the pooled fit)
+    type Row = (String, Vec<(f64, f64)>, Option<usize>);
+    let mut rows: Vec<Row> = s
         .beacons
         .iter()
         .enumerate()

@@ -33,7 +33,7 @@ pub enum Command {
     /// comparison. Needs no files.
     Demo(DemoArgs),
     /// Estimate poses from a scenario folder and write poses.csv.
-    Locate(LocateArgs),
+    Locate(Box<LocateArgs>),
     /// Score poses.csv against the scenario's truth.csv.
     Evaluate(EvaluateArgs),
     /// Fit path-loss models to calibration.csv and write an updated beacons.csv.

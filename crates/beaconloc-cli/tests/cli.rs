@@ -19,8 +19,7 @@ fn example() -> PathBuf {
 }
 
 fn run(cmd: &mut Command) -> Output {
-    let out = cmd.output().expect("run beaconloc");
-    out
+    cmd.output().expect("run beaconloc")
 }
 
 fn ok(cmd: &mut Command) -> String {

@@ -346,7 +346,7 @@ fn locate_periodic<O: LocateObserver>(
         tcfg.solver = solver;
     }
     tcfg.receiver_z_m = cfg.receiver_z_m;
-    let mut kcfg = cfg.knn.clone();
+    let mut kcfg = cfg.knn;
     if let Method::Knn { k, weighted } = method {
         kcfg.k = k;
         kcfg.weighted = weighted;
@@ -464,7 +464,7 @@ fn locate_pf<O: LocateObserver>(
     let mut stats = LocateStats::default();
     let (lo, hi) = bounds(s, st.margin_m);
     let source = UniformBox::new(lo, hi)?;
-    let mut pf = ParticleFilter::new(st.core.clone())?;
+    let mut pf = ParticleFilter::new(st.core)?;
     pf.init_uniform(lo, hi, &mut rng)?;
     let likelihood = match st.likelihood {
         LikelihoodChoice::Range { sigma_m, sigma_rel } => AnyLikelihood::Range(RangeGaussian::new(sigma_m, sigma_rel)?),
