@@ -149,3 +149,35 @@ fn broken_pipe_is_not_an_error() {
     let status = child.wait().unwrap();
     assert!(status.success(), "{status:?}");
 }
+
+/// The thesis's beacon C came out of its calibration with b = 0.984
+/// (n = 0.098): a few dB then mean tens of metres. Such a fit is reported
+/// as ill-conditioned and not written to beacons.csv.
+#[test]
+fn ill_conditioned_calibration_is_reported_and_not_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path();
+    std::fs::write(sc.join("beacons.csv"), "id,x,y\nA,0,0\nC,5,0\n").unwrap();
+    let mut cal = String::from("beacon,distance,rssi\n");
+    for (i, d) in [0.5f64, 1.0, 2.0, 3.0, 4.0, 5.0].iter().enumerate() {
+        // A: a healthy n = 2; C: the thesis's a = 68.215, b = 0.984.
+        for k in 0..5 {
+            let wiggle = (k as f64 - 2.0) * 0.5 + (i % 2) as f64 * 0.3;
+            cal.push_str(&format!("A,{d},{}\n", -59.0 - 20.0 * d.log10() + wiggle));
+            cal.push_str(&format!("C,{d},{}\n", -68.215 - 0.984 * d.log10() + wiggle));
+        }
+    }
+    std::fs::write(sc.join("calibration.csv"), cal).unwrap();
+    let out_csv = sc.join("out.csv");
+    let out = run(bin().arg("calibrate").arg(sc).arg("--out").arg(&out_csv));
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let c_line = stdout.lines().find(|l| l.starts_with("C ") && l.contains(" ls ")).unwrap();
+    assert!(c_line.contains("ILL-CONDITIONED"), "{stdout}");
+    let a_line = stdout.lines().find(|l| l.starts_with("A ") && l.contains(" ls ")).unwrap();
+    assert!(a_line.ends_with("ok"), "{stdout}");
+    let written = std::fs::read_to_string(&out_csv).unwrap();
+    let c_row = written.lines().find(|l| l.starts_with("C,")).unwrap();
+    assert_eq!(c_row, "C,5,0,,", "C must stay uncalibrated: {written}");
+    assert!(written.lines().find(|l| l.starts_with("A,")).unwrap().len() > "A,0,0,,".len());
+}
