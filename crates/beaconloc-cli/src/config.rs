@@ -203,6 +203,11 @@ pub struct Tuning {
     /// Pose estimate: mean, best, or near-best (mean within 1 m of the best).
     #[arg(long, default_value = "mean")]
     pub estimate: String,
+    /// Start the particle filter around this pose in the map frame instead of
+    /// uniformly over the area: X,Y,THETA[,SIGMA_XY,SIGMA_THETA] (m, rad;
+    /// default sigmas 0.5 m and 0.3 rad).
+    #[arg(long, value_name = "X,Y,THETA", allow_hyphen_values = true)]
+    pub initial_pose: Option<String>,
     /// Particle filter seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -312,6 +317,21 @@ impl Tuning {
                 },
                 margin_m: 1.0,
                 estimate,
+                initial_pose: match &self.initial_pose {
+                    None => None,
+                    Some(p) => {
+                        let v: Vec<&str> = p.split(',').collect();
+                        let (pose, sxy, sth) = match v.len() {
+                            3 => (list_f64::<3>("initial-pose", p)?, 0.5, 0.3),
+                            5 => {
+                                let a = list_f64::<5>("initial-pose", p)?;
+                                ([a[0], a[1], a[2]], a[3], a[4])
+                            }
+                            _ => return Err(usage(format!("--initial-pose `{p}`: expected X,Y,THETA or X,Y,THETA,SIGMA_XY,SIGMA_THETA"))),
+                        };
+                        Some((beaconloc::Pose2::new(pose[0], pose[1], pose[2]), sxy, sth))
+                    }
+                },
                 seed: self.seed,
             },
         };

@@ -213,6 +213,9 @@ pub struct PfSettings {
     pub margin_m: f64,
     /// How the published pose is taken from the cloud.
     pub estimate: EstimateKind,
+    /// Start around this pose (with std in m and rad) instead of uniformly
+    /// over the area (nav2_amcl's `initial_pose`).
+    pub initial_pose: Option<(Pose2, f64, f64)>,
     /// Seed of the filter's random numbers.
     pub seed: u64,
 }
@@ -465,7 +468,10 @@ fn locate_pf<O: LocateObserver>(
     let (lo, hi) = bounds(s, st.margin_m);
     let source = UniformBox::new(lo, hi)?;
     let mut pf = ParticleFilter::new(st.core)?;
-    pf.init_uniform(lo, hi, &mut rng)?;
+    match st.initial_pose {
+        Some((pose, sigma_xy, sigma_theta)) => pf.init_gaussian(pose, sigma_xy, sigma_theta, &mut rng)?,
+        None => pf.init_uniform(lo, hi, &mut rng)?,
+    }
     let likelihood = match st.likelihood {
         LikelihoodChoice::Range { sigma_m, sigma_rel } => AnyLikelihood::Range(RangeGaussian::new(sigma_m, sigma_rel)?),
         LikelihoodChoice::Rssi { sigma_db, outlier_weight } => {
