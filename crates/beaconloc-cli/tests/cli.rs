@@ -181,3 +181,30 @@ fn ill_conditioned_calibration_is_reported_and_not_written() {
     assert_eq!(c_row, "C,5,0,,", "C must stay uncalibrated: {written}");
     assert!(written.lines().find(|l| l.starts_with("A,")).unwrap().len() > "A,0,0,,".len());
 }
+
+/// A tag carried by a person has no odometry: the particle filter then
+/// runs on a random walk, publishes no heading, and kNN is skipped with a
+/// note when there is no fingerprint survey.
+#[test]
+fn no_odometry_and_no_fingerprints() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("tag");
+    std::fs::create_dir(&sc).unwrap();
+    for f in ["beacons.csv", "rssi.csv", "truth.csv"] {
+        std::fs::copy(example().join(f), sc.join(f)).unwrap();
+    }
+    let poses = sc.join("poses.csv");
+    let out = run(bin().arg("locate").arg(&sc).args(["--method", "pf,knn3,trilat-gn", "--out"]).arg(&poses));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no fingerprints.csv"));
+    let text = std::fs::read_to_string(&poses).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let theta = header.iter().position(|c| *c == "theta").unwrap();
+    let method = header.iter().position(|c| *c == "method").unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).filter(|r| r.split(',').nth(method) == Some("pf_ab")).collect();
+    assert!(rows.len() > 300, "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r.split(',').nth(theta) == Some("")), "theta must be empty without odometry");
+    let v = eval_json(&sc, &poses);
+    let (pf, gn) = (mean(&v, "pf_ab"), mean(&v, "trilat-gn_ab"));
+    assert!(pf < 0.8 * gn, "random-walk particle filter {pf} m vs trilateration {gn} m");
+}
