@@ -76,5 +76,51 @@ fn bench_knn(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_knn);
+/// The peer's input (`bench_peers.py`'s `bench_knn`): 10 beacons placed
+/// uniformly on a 20 m (1e3 points) or 50 m (1e5 points) square, RSSI
+/// `-59 - 20 log10 d` plus 4 dB noise on both the map and the queries,
+/// rounded to integer dBm and floored at -100, k = 3. Same shape of data,
+/// our generator, so the queries/s can be set beside the peer's.
+fn bench_knn_peer_input(c: &mut Criterion) {
+    const NB: usize = 10;
+    let mut group = c.benchmark_group("knn_peer_input");
+    let cfg = KnnConfig { k: 3, ..KnnConfig::default() };
+    for n in [1_000usize, 100_000] {
+        let side = if n > 10_000 { 50.0 } else { 20.0 };
+        let mut rng = seeded_rng(7 + n as u64);
+        let bp: Vec<Point2> = (0..NB).map(|_| Point2::new(rng.random_range(0.0..side), rng.random_range(0.0..side))).collect();
+        let noise = Normal::new(0.0, 4.0).unwrap();
+        let vector = |rng: &mut beaconloc::SeededRng| -> (Point2, Vec<Option<f64>>) {
+            let p = Point2::new(rng.random_range(0.0..side), rng.random_range(0.0..side));
+            let v = bp
+                .iter()
+                .map(|b| {
+                    let d = b.distance(&p).max(0.1);
+                    Some((-59.0 - 20.0 * d.log10() + noise.sample(rng)).round().max(-100.0))
+                })
+                .collect();
+            (p, v)
+        };
+        let mut points = Vec::with_capacity(n);
+        let mut rssi = Vec::with_capacity(n * NB);
+        for _ in 0..n {
+            let (p, v) = vector(&mut rng);
+            points.push(p);
+            rssi.extend(v);
+        }
+        let map = RadioMap::from_vectors(points, rssi, NB).unwrap();
+        let queries: Vec<Vec<Option<f64>>> = (0..1000).map(|_| vector(&mut rng).1).collect();
+        group.throughput(Throughput::Elements(1));
+        group.bench_with_input(BenchmarkId::new("k3_10_beacons", n), &map, |b, map| {
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) % queries.len();
+                black_box(locate(map, &queries[i], &cfg, None).unwrap())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_knn, bench_knn_peer_input);
 criterion_main!(benches);
