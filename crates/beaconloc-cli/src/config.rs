@@ -204,7 +204,7 @@ pub struct Tuning {
     #[arg(long, default_value = "mean")]
     pub estimate: String,
     /// Start the particle filter around this pose in the map frame instead of
-    /// uniformly over the area: X,Y,THETA[,SIGMA_XY,SIGMA_THETA] (m, rad;
+    /// uniformly over the area: `X,Y,THETA` or `X,Y,THETA,SIGMA_XY,SIGMA_THETA` (m, rad;
     /// default sigmas 0.5 m and 0.3 rad).
     #[arg(long, value_name = "X,Y,THETA", allow_hyphen_values = true)]
     pub initial_pose: Option<String>,
