@@ -154,21 +154,7 @@ impl Particles {
             return None;
         }
         w.resize(n, 0.0);
-        exp_shifted(lw, max, w);
-        let (mut s, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
-        let mut chunks = w.chunks_exact(4);
-        for c in &mut chunks {
-            for k in 0..4 {
-                s[k] += c[k];
-                s2[k] += c[k] * c[k];
-            }
-        }
-        for &v in chunks.remainder() {
-            s[0] += v;
-            s2[0] += v * v;
-        }
-        let sum = (s[0] + s[1]) + (s[2] + s[3]);
-        let sum_sq = (s2[0] + s2[1]) + (s2[2] + s2[3]);
+        let (sum, sum_sq) = exp_shifted_sums(lw, max, w);
         Some(WeightSums { sum, log_sum: max + sum.ln(), n_eff: sum * sum / sum_sq })
     }
 
@@ -206,11 +192,80 @@ impl Particles {
 }
 
 fastmath::multiversion! {
-    /// `w[i] = exp(lw[i] - max)` for `lw[i] <= max`.
-    fn exp_shifted(lw: &[f64], max: f64, w: &mut [f64]) {
-        for (w, &v) in w.iter_mut().zip(lw) {
-            *w = fastmath::exp_neg(v - max);
+    /// `w[i] = exp(lw[i] - max)` for `lw[i] <= max`, and the sums of `w` and
+    /// of its squares, in one pass.
+    ///
+    /// The sum is accumulated exactly as [`resample::total_weight`] does
+    /// (four lanes, then the tail), so it is bit-identical to the total the
+    /// resamplers compute from `w`; the fused resampling in
+    /// [`ParticleFilter::update`] relies on that.
+    fn exp_shifted_sums(lw: &[f64], max: f64, w: &mut [f64]) -> (f64, f64) {
+        // Blocked: the exp loop vectorizes fully on its own, and the block
+        // is still in L1 when it is summed. The block length is a multiple
+        // of 4, so lane k still sums the indices = k mod 4.
+        const SUM_BLOCK: usize = 512;
+        let (mut s, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
+        let (mut tail, mut tail2) = (-0.0f64, 0.0f64);
+        for (wb, lb) in w.chunks_mut(SUM_BLOCK).zip(lw.chunks(SUM_BLOCK)) {
+            for (w, &l) in wb.iter_mut().zip(lb) {
+                *w = fastmath::exp_neg(l - max);
+            }
+            let mut wc = wb.chunks_exact(4);
+            for c in &mut wc {
+                for k in 0..4 {
+                    s[k] += c[k];
+                    s2[k] += c[k] * c[k];
+                }
+            }
+            for &v in wc.remainder() {
+                tail += v;
+                tail2 += v * v;
+            }
         }
+        (((s[0] + s[1]) + (s[2] + s[3])) + tail, ((s2[0] + s2[1]) + (s2[2] + s2[3])) + tail2)
+    }
+}
+
+fastmath::multiversion! {
+    /// Systematic resampling of `src` into the first `m` particles of `dst`
+    /// with offset `u0`: the same walk, and so the same particles, as
+    /// [`Systematic`]'s indices followed by a gather. Four copies are
+    /// written unconditionally (vector stores) when they fit in `dst`; later
+    /// particles, or the caller's injected ones beyond `m`, overwrite the
+    /// excess. Requires `1 <= m <= dst.len()`, `weights.len() <= src.len()`,
+    /// `total` positive and finite.
+    fn gather_systematic(weights: &[f64], m: usize, total: f64, u0: f64, src: &Particles, dst: &mut Particles) {
+        const SLACK: usize = resample::SYSTEMATIC_SLACK;
+        let cap = dst.len();
+        let (xs, ys, ts) = (&src.x[..weights.len()], &src.y[..weights.len()], &src.theta[..weights.len()]);
+        let (dx, dy, dt) = (&mut dst.x[..cap], &mut dst.y[..cap], &mut dst.theta[..cap]);
+        // `resample::systematic_walk` written out: a closure here is not
+        // inlined into the AVX2 version, and the call costs a third.
+        let inv_step = m as f64 / total;
+        let (mut cum, mut pos, mut last) = (0.0, 0usize, 0usize);
+        for (i, &w) in weights.iter().enumerate() {
+            cum += w;
+            let t = (cum - u0) * inv_step;
+            let tr = t.max(0.0) as usize;
+            let c = (tr + usize::from((tr as f64) < t)).min(m);
+            let (x, y, th) = (xs[i], ys[i], ts[i]);
+            if c - pos <= SLACK && pos + SLACK <= cap {
+                dx[pos..pos + SLACK].copy_from_slice(&[x; SLACK]);
+                dy[pos..pos + SLACK].copy_from_slice(&[y; SLACK]);
+                dt[pos..pos + SLACK].copy_from_slice(&[th; SLACK]);
+            } else {
+                dx[pos..c].fill(x);
+                dy[pos..c].fill(y);
+                dt[pos..c].fill(th);
+            }
+            pos = c;
+            if w > 0.0 {
+                last = i;
+            }
+        }
+        dx[pos..m].fill(xs[last]);
+        dy[pos..m].fill(ys[last]);
+        dt[pos..m].fill(ts[last]);
     }
 }
 
@@ -646,12 +701,22 @@ impl ParticleFilter {
         if !resampled {
             self.particles.shift_log_weights(log_mean);
         } else {
-            self.cfg.resampler.resample_n(&self.weights, n - k, &mut self.indices, rng);
             let (src, dst) = (&self.particles, &mut self.scratch);
-            for (j, &i) in self.indices.iter().enumerate() {
-                dst.x[j] = src.x[i];
-                dst.y[j] = src.y[i];
-                dst.theta[j] = src.theta[i];
+            if self.cfg.resampler == ResamplerKind::Systematic {
+                // Fused: the walk copies the particles itself, skipping the
+                // index array (a write and a read of n words). `sums.sum` is
+                // bit-identical to the total `resample_n` would compute.
+                if n > k {
+                    let u0 = resample::systematic_offset(sums.sum, n - k, rng);
+                    gather_systematic(&self.weights, n - k, sums.sum, u0, src, dst);
+                }
+            } else {
+                self.cfg.resampler.resample_n(&self.weights, n - k, &mut self.indices, rng);
+                for (j, &i) in self.indices.iter().enumerate() {
+                    dst.x[j] = src.x[i];
+                    dst.y[j] = src.y[i];
+                    dst.theta[j] = src.theta[i];
+                }
             }
             for j in n - k..n {
                 let s = inject.sample(rng);
@@ -701,5 +766,60 @@ impl ParticleFilter {
     /// The estimate of kind `kind` (see [`estimate::estimate`]).
     pub fn estimate(&self, kind: EstimateKind) -> Estimate {
         estimate::estimate(&self.particles, kind)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seeded_rng;
+
+    /// The fused systematic resampling (dispatched, possibly AVX2) copies
+    /// exactly the particles that `Systematic`'s indices select, including
+    /// runs longer than the unconditional four copies, a destination with
+    /// room for injected particles, and `n` not a multiple of four.
+    #[test]
+    fn fused_systematic_matches_indices_and_gather() {
+        for (n, m) in [(1usize, 1usize), (7, 7), (1001, 1001), (1001, 990), (64, 3)] {
+            let mut src = Particles::with_len(n);
+            src.x = (0..n).map(|i| i as f64).collect();
+            src.y = (0..n).map(|i| -(i as f64)).collect();
+            src.theta = (0..n).map(|i| i as f64 * 1e-3).collect();
+            // Mostly light weights, a few heavy ones (long runs), some zeros.
+            let w: Vec<f64> = (0..n)
+                .map(|i| match i % 13 {
+                    0 => 40.0,
+                    5 => 0.0,
+                    _ => 0.1 + (i as f64 * 0.618).fract(),
+                })
+                .collect();
+            let total = resample::total_weight(&w);
+            for seed in 0..5 {
+                let mut idx = Vec::new();
+                Systematic.resample_n(&w, m, &mut idx, &mut seeded_rng(seed));
+                let u0 = resample::systematic_offset(total, m, &mut seeded_rng(seed));
+                let mut dst = Particles::with_len(n);
+                gather_systematic(&w, m, total, u0, &src, &mut dst);
+                for (j, &i) in idx.iter().enumerate() {
+                    assert_eq!((dst.x[j], dst.y[j], dst.theta[j]), (src.x[i], src.y[i], src.theta[i]), "n {n} m {m} slot {j}");
+                }
+            }
+        }
+    }
+
+    /// The fused exp-and-sum pass gives the same total as the resamplers'
+    /// own summation, bit for bit (the fused resampling relies on it).
+    #[test]
+    fn relative_weight_sum_matches_resampler_total() {
+        for n in [1usize, 3, 4, 5, 1000, 1003] {
+            let mut p = Particles::with_len(n);
+            p.log_w = (0..n).map(|i| -(((i * 7919) % 97) as f64) * 0.1).collect();
+            let mut w = Vec::new();
+            let s = p.relative_weights(&mut w).unwrap();
+            assert_eq!(s.sum.to_bits(), resample::total_weight(&w).to_bits(), "n {n}");
+            for (a, &l) in w.iter().zip(&p.log_w) {
+                assert!((a - l.exp()).abs() <= 1e-15, "{a} vs {}", l.exp());
+            }
+        }
     }
 }

@@ -39,15 +39,7 @@ fn total_or_fallback(weights: &[f64], n: usize, out: &mut Vec<usize>) -> Option<
         out.clear();
         return None;
     }
-    // Four accumulators: the sum is otherwise one long dependency chain.
-    let mut acc = [0.0f64; 4];
-    let mut chunks = weights.chunks_exact(4);
-    for c in &mut chunks {
-        for k in 0..4 {
-            acc[k] += c[k];
-        }
-    }
-    let total = (acc[0] + acc[1]) + (acc[2] + acc[3]) + chunks.remainder().iter().sum::<f64>();
+    let total = total_weight(weights);
     if total.is_finite() && total > 0.0 {
         Some(total)
     } else {
@@ -56,6 +48,19 @@ fn total_or_fallback(weights: &[f64], n: usize, out: &mut Vec<usize>) -> Option<
         out.extend((0..n).map(|j| j * m / n));
         None
     }
+}
+
+/// The sum of `weights` in a fixed order: four interleaved accumulators
+/// (the sum is otherwise one long dependency chain), then the tail.
+pub(crate) fn total_weight(weights: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut chunks = weights.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + chunks.remainder().iter().sum::<f64>()
 }
 
 /// Walks the cumulative weights once, emitting the index under each of the
@@ -85,38 +90,62 @@ pub struct Systematic;
 impl Resampler for Systematic {
     fn resample_n<R: rand::Rng + ?Sized>(&self, weights: &[f64], n: usize, out: &mut Vec<usize>, rng: &mut R) {
         let Some(total) = total_or_fallback(weights, n, out) else { return };
-        let step = total / n as f64;
-        let inv_step = n as f64 / total;
-        let u0 = rng.random::<f64>() * step;
-        // Particle i gets the points u0 + j step below its cumulative weight
-        // C_i and not below C_{i-1}: copies = ceil((C_i - u0) / step) minus
-        // the running count. Writing four copies unconditionally into slack
-        // space (and fixing up rare larger counts) replaces the
-        // data-dependent inner loop, whose branch mispredicted about once
-        // per particle.
-        const SLACK: usize = 4;
-        out.resize(n + SLACK, 0);
-        let (mut cum, mut pos, mut last_positive) = (0.0, 0usize, 0usize);
-        for (i, &w) in weights.iter().enumerate() {
-            cum += w;
-            let t = (cum - u0) * inv_step;
-            let tr = t.max(0.0) as usize;
-            let c = (tr + usize::from((tr as f64) < t)).min(n);
-            let copies = c - pos;
-            if copies <= SLACK {
-                out[pos..pos + SLACK].fill(i);
+        let u0 = systematic_offset(total, n, rng);
+        // Writing four copies unconditionally into slack space (and fixing
+        // up rare larger counts) replaces the data-dependent inner loop,
+        // whose branch mispredicted about once per particle.
+        out.resize(n + SYSTEMATIC_SLACK, 0);
+        let (pos, last_positive) = systematic_walk(weights, n, total, u0, |i, pos, c| {
+            if c - pos <= SYSTEMATIC_SLACK {
+                out[pos..pos + SYSTEMATIC_SLACK].fill(i);
             } else {
                 out[pos..c].fill(i);
             }
-            pos = c;
-            if w > 0.0 {
-                last_positive = i;
-            }
-        }
-        // Rounding can leave the last point unassigned.
+        });
         out[pos..n].fill(last_positive);
         out.truncate(n);
     }
+}
+
+/// Copies written unconditionally per particle by the systematic walks.
+pub(crate) const SYSTEMATIC_SLACK: usize = 4;
+
+/// The systematic scheme's random offset `u0` in `[0, total / n)` (one
+/// uniform draw).
+#[inline]
+pub(crate) fn systematic_offset<R: rand::Rng + ?Sized>(total: f64, n: usize, rng: &mut R) -> f64 {
+    rng.random::<f64>() * (total / n as f64)
+}
+
+/// The systematic walk: particle `i` gets the points `u0 + j step` below its
+/// cumulative weight `C_i` and not below `C_{i-1}`, i.e. the output slots
+/// `pos..c` with `c = ceil((C_i - u0) / step)` (clamped to `n`) and `pos`
+/// the previous `c`; `emit(i, pos, c)` is called for every particle, also
+/// when `pos == c`. Returns the final `pos` (rounding can leave the last
+/// slots unassigned) and the last particle with a positive weight, to fill
+/// them with. Requires `total` positive and finite, `n >= 1`.
+#[inline(always)]
+pub(crate) fn systematic_walk(
+    weights: &[f64],
+    n: usize,
+    total: f64,
+    u0: f64,
+    mut emit: impl FnMut(usize, usize, usize),
+) -> (usize, usize) {
+    let inv_step = n as f64 / total;
+    let (mut cum, mut pos, mut last_positive) = (0.0, 0usize, 0usize);
+    for (i, &w) in weights.iter().enumerate() {
+        cum += w;
+        let t = (cum - u0) * inv_step;
+        let tr = t.max(0.0) as usize;
+        let c = (tr + usize::from((tr as f64) < t)).min(n);
+        emit(i, pos, c);
+        pos = c;
+        if w > 0.0 {
+            last_positive = i;
+        }
+    }
+    (pos, last_positive)
 }
 
 /// Stratified resampling: one uniform point in each of `n` equal strata.
