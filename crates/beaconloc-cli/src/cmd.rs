@@ -69,7 +69,7 @@ fn run_all(s: &Scenario, methods: &[Method], filters: &str, tuning: &Tuning, mod
                 eprintln!("{}: skipped, the scenario has no fingerprints.csv", m.label());
                 continue;
             }
-            let label = format!("{}_{}", m.label(), f.label());
+            let label = locate::label(m, &f);
             let mut bar = Bar::new(&label);
             let (poses, stats) = locate::locate(s, *m, models, &cfg, &mut bar).with_context(|| format!("method {label}"))?;
             drop(bar);

@@ -300,7 +300,8 @@ fn bounds(s: &Scenario, margin: f64) -> (Point2, Point2) {
     (Point2::new(lo.x - margin, lo.y - margin), Point2::new(hi.x + margin, hi.y + margin))
 }
 
-fn label(method: &Method, filter: &FilterSpec) -> String {
+/// The method label written to poses.csv: `<method>_<filter>`, e.g. `pf_ab`.
+pub fn label(method: &Method, filter: &FilterSpec) -> String {
     format!("{}_{}", method.label(), filter.label())
 }
 
