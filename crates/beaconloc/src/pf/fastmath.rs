@@ -7,8 +7,10 @@
 //! versions use only `+ - * /`, comparisons and bit operations, so they inline
 //! and vectorize on baseline x86-64 (SSE2) and aarch64.
 //!
-//! Accuracy (checked by the tests below against `std`): a few ulp, far inside
-//! the brief's 1e-6 rad budget. The coefficients are the classic fdlibm/Cephes
+//! Accuracy (checked by the tests below against `std`): `sin_cos`,
+//! `wrap_pi` and `exp_neg` are good to a few ulp, far inside the brief's
+//! 1e-6 rad budget; the RSSI likelihood uses the shorter [`approx`] versions,
+//! whose documented bound is 1e-10 relative. The coefficients are the classic fdlibm/Cephes
 //! minimax ones; range reduction is Cody-Waite with a two-part constant, exact
 //! enough for arguments up to about 1e5 rad (the filter keeps headings in
 //! [-pi, pi]).
@@ -110,37 +112,6 @@ pub(crate) fn wrap_pi(a: f64) -> f64 {
 
 const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-// fdlibm e_log.c coefficients.
-const LG1: f64 = 6.666_666_666_666_735_130e-1;
-const LG2: f64 = 3.999_999_999_940_941_908e-1;
-const LG3: f64 = 2.857_142_874_366_239_149e-1;
-const LG4: f64 = 2.222_219_843_214_978_396e-1;
-const LG5: f64 = 1.818_357_216_161_805_012e-1;
-const LG6: f64 = 1.531_383_769_920_937_332e-1;
-const LG7: f64 = 1.479_819_860_511_658_591e-1;
-
-/// Natural logarithm of a positive, finite, normal `x` (fdlibm's algorithm,
-/// with the exponent extracted by bit operations only).
-#[inline(always)]
-pub(crate) fn ln(x: f64) -> f64 {
-    let bits = x.to_bits();
-    // Offset so the mantissa lands in [sqrt(1/2), sqrt(2)) and the shifted
-    // exponent is non-negative (logical shifts vectorize, arithmetic ones
-    // on 64-bit lanes do not on SSE2).
-    let u = bits.wrapping_sub(0x3fe6_a09e_667f_3bcd).wrapping_add(0x400 << 52);
-    let e = u >> 52; // k + 1024
-    let m = f64::from_bits(bits.wrapping_sub(e.wrapping_sub(1024) << 52));
-    let k = f64::from_bits(e | 0x4330_0000_0000_0000) - (4_503_599_627_370_496.0 + 1024.0);
-    let f = m - 1.0;
-    let s = f / (2.0 + f);
-    let z = s * s;
-    let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
-    let hfsq = 0.5 * f * f;
-    s * (hfsq + t1 + t2) + k * LN2_LO - hfsq + f + k * LN2_HI
-}
-
 /// `exp(x)` for `x <= 0` (values below -708 are treated as -708, so the
 /// result is never below about 3e-308 instead of underflowing to 0).
 #[inline(always)]
@@ -160,6 +131,84 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     let p = q0 + r4 * q1 + r8 * (q2 + r4 * (1.0 / 479_001_600.0));
     let scale = f64::from_bits(kr.to_bits().wrapping_add(1023) << 52);
     p * scale
+}
+
+/// Reduced-precision `ln` and `exp` for the RSSI likelihood, where the
+/// argument is a squared range or a product of mixture likelihoods.
+///
+/// Why: the RSSI weigh spends nearly all its time in five `ln` and five
+/// `exp` per particle. The log-likelihood only ranks particles against each
+/// other and is smoothed over time; an error of 1e-10 in it changes no
+/// weight by more than 1e-10 relative, far below the Monte Carlo noise of
+/// any particle count. Shorter polynomials (4 coefficients instead of 7 for
+/// `ln`, degree 7 instead of 12 for `exp`) cut the instruction count by
+/// about a third. Same operations on every target, no FMA: deterministic.
+///
+/// Error bounds (proved by `approx_bounds_*` below on a dense grid plus
+/// random samples; the polynomial truncation bounds are from the fits):
+/// - [`ln_approx`]: `|ln_approx(x) - ln x| <= 1e-11` absolute, and
+///   `<= 2e-11 |ln x|` relative, for positive normal finite `x`.
+/// - [`exp_neg_approx`]: `|exp_neg_approx(x) / e^x - 1| <= 1e-10` for
+///   `-708 <= x <= 0`.
+pub(crate) mod approx {
+    use super::ROUND_MAGIC;
+
+    // Chebyshev interpolant (degree 3 in z = s^2 on [0, (3 - 2 sqrt 2)^2]) of
+    // (2 atanh(s) - 2 s) / s^3 = 2/3 + 2/5 z + 2/7 z^2 + ...; truncation
+    // error times |s^3| <= 5.9e-12 in ln.
+    const P0: f64 = 0.666_666_665_544_970_7;
+    const P1: f64 = 0.400_001_218_398_103_65;
+    const P2: f64 = 0.285_508_208_157_485_3;
+    const P3: f64 = 0.233_304_672_189_516_28;
+
+    /// `ln x` within 1e-11 absolute for positive, finite, normal `x`: the
+    /// exponent by bit operations, the mantissa `m` in [sqrt(1/2), sqrt 2)
+    /// through `s = (m - 1) / (m + 1)`, `ln m = 2 atanh s`.
+    #[inline(always)]
+    pub(crate) fn ln_approx(x: f64) -> f64 {
+        let bits = x.to_bits();
+        // Offset so the mantissa lands in [sqrt(1/2), sqrt(2)) and the shifted
+        // exponent is non-negative (logical shifts vectorize, arithmetic ones
+        // on 64-bit lanes do not on SSE2).
+        let u = bits.wrapping_sub(0x3fe6_a09e_667f_3bcd).wrapping_add(0x400 << 52);
+        let e = u >> 52;
+        let m = f64::from_bits(bits.wrapping_sub(e.wrapping_sub(1024) << 52));
+        let k = f64::from_bits(e | 0x4330_0000_0000_0000) - (4_503_599_627_370_496.0 + 1024.0);
+        let f = m - 1.0;
+        let s = f / (2.0 + f);
+        let z = s * s;
+        let p = (P0 + P1 * z) + (z * z) * (P2 + P3 * z);
+        // One-part ln 2: |k| <= 1075, so k * LN_2 is off by < 1.2e-13.
+        k * std::f64::consts::LN_2 + (2.0 * s + s * z * p)
+    }
+
+    // Chebyshev interpolant of e^r, degree 7 on [-ln2/2, ln2/2]: relative
+    // truncation error <= 5.6e-11.
+    const E0: f64 = 0.999_999_999_959_561_7;
+    const E1: f64 = 0.999_999_999_995_508_4;
+    const E2: f64 = 0.500_000_010_772_923;
+    const E3: f64 = 0.166_666_667_863_133_78;
+    const E4: f64 = 0.041_666_218_319_198_93;
+    const E5: f64 = 0.008_333_283_537_936_83;
+    const E6: f64 = 0.001_394_857_833_042_791;
+    const E7: f64 = 0.000_199_075_696_759_795_07;
+
+    /// `e^x` within 1e-10 relative for `x <= 0` (values below -708 are
+    /// treated as -708, as in [`super::exp_neg`], so it never underflows).
+    #[inline(always)]
+    pub(crate) fn exp_neg_approx(x: f64) -> f64 {
+        let x = x.max(-708.0);
+        let kr = x * std::f64::consts::LOG2_E + ROUND_MAGIC;
+        let kf = kr - ROUND_MAGIC;
+        // One-part ln 2: |kf| <= 1022, the product is off by < 6e-14,
+        // which is the relative error it adds.
+        let r = x - kf * std::f64::consts::LN_2;
+        let r2 = r * r;
+        let r4 = r2 * r2;
+        let p = ((E0 + E1 * r) + r2 * (E2 + E3 * r)) + r4 * ((E4 + E5 * r) + r2 * (E6 + E7 * r));
+        let scale = f64::from_bits(kr.to_bits().wrapping_add(1023) << 52);
+        p * scale
+    }
 }
 
 #[cfg(test)]
@@ -193,20 +242,6 @@ mod tests {
     }
 
     #[test]
-    fn ln_matches_std() {
-        let mut x = 1e-300;
-        while x < 1e300 {
-            for f in [1.0, 1.1, std::f64::consts::SQRT_2 * (1.0 - 1e-15), std::f64::consts::SQRT_2, 1.5, 1.99, 2.7] {
-                let v = x * f;
-                let rel = (ln(v) - v.ln()).abs() / v.ln().abs().max(1.0);
-                assert!(rel < 4e-16, "ln({v}): {} vs {}", ln(v), v.ln());
-            }
-            x *= 7.3;
-        }
-        assert_eq!(ln(1.0), 0.0);
-    }
-
-    #[test]
     fn exp_neg_matches_std() {
         let mut max_rel: f64 = 0.0;
         for i in 0..=100_000 {
@@ -216,5 +251,68 @@ mod tests {
         assert!(max_rel < 1e-15, "max relative error {max_rel}");
         assert_eq!(exp_neg(0.0), 1.0);
         assert!(exp_neg(-1e9) > 0.0 && exp_neg(-1e9) < 1e-307);
+    }
+
+    /// xorshift64: deterministic random bits for the sample checks.
+    fn next(state: &mut u64) -> u64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        *state
+    }
+
+    /// Checks `ln_approx` at `x`: absolute error <= 1e-11, relative <= 2e-11.
+    fn check_ln_approx(x: f64) {
+        let (got, want) = (approx::ln_approx(x), x.ln());
+        let err = (got - want).abs();
+        assert!(err <= 1e-11 && err <= 2e-11 * want.abs(), "ln_approx({x:e}) = {got} vs {want}");
+    }
+
+    #[test]
+    fn approx_bounds_ln() {
+        // Dense over one binade and its neighbours (the mantissa is all the
+        // polynomial sees), including both ends of the reduction interval.
+        let n = 1_000_000;
+        for i in 0..=n {
+            let x = 0.5 + 3.5 * i as f64 / n as f64;
+            if x != 1.0 {
+                check_ln_approx(x);
+            }
+        }
+        let s2 = std::f64::consts::SQRT_2;
+        for x in [s2, s2 * (1.0 + 1e-16), s2 * (1.0 - 1e-16), 0.5 * s2, 1.0 + 1e-15, 1.0 - 1e-15, 1e-300, 1e300, f64::MIN_POSITIVE, f64::MAX] {
+            check_ln_approx(x);
+        }
+        assert_eq!(approx::ln_approx(1.0), 0.0);
+        // Random normal doubles over the whole exponent range.
+        let mut st = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..1_000_000 {
+            let bits = next(&mut st) & !(1u64 << 63);
+            let x = f64::from_bits(bits);
+            if x.is_normal() && x != 1.0 {
+                check_ln_approx(x);
+            }
+        }
+    }
+
+    #[test]
+    fn approx_bounds_exp_neg() {
+        let check = |x: f64| {
+            let (got, want) = (approx::exp_neg_approx(x), x.exp());
+            assert!((got / want - 1.0).abs() <= 1e-10, "exp_neg_approx({x}) = {got:e} vs {want:e}");
+        };
+        // Dense: 2e6 points over [-708, 0] (several per reduction interval)
+        // plus a finer grid over the interval next to 0.
+        let n = 2_000_000;
+        for i in 0..=n {
+            check(-708.0 * i as f64 / n as f64);
+            check(-std::f64::consts::LN_2 * i as f64 / n as f64);
+        }
+        let mut st = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..1_000_000 {
+            let u = (next(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
+            check(-708.0 * u * u);
+        }
+        assert!(approx::exp_neg_approx(-1e9) > 0.0 && approx::exp_neg_approx(-1e9) < 1e-307);
     }
 }

@@ -5,7 +5,7 @@
 //! observations are independent, so per-beacon likelihoods multiply
 //! (eq. 3.26), i.e. log-likelihoods add.
 
-use super::fastmath;
+use super::fastmath::{self, approx};
 use super::Particles;
 use crate::error::{non_negative, positive, Result};
 use crate::pathloss::MIN_RANGE_M;
@@ -224,32 +224,53 @@ impl RssiLogNormal {
 }
 
 impl MeasurementModel for RssiLogNormal {
+    /// Computed with the reduced-precision `ln`/`exp` of `fastmath::approx`
+    /// (log-likelihood within about 1e-10 per beacon of the exact value; see
+    /// there for why), in exactly the operations and order of
+    /// [`RssiLogNormal::weigh`], so the two agree bit for bit.
     fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64 {
-        obs.iter()
-            .filter(|o| o.rssi_usable())
-            .map(|o| {
-                let dx = o.beacon.x - x;
-                let dy = o.beacon.y - y;
-                let r_hat = (dx * dx + dy * dy + o.dz_m * o.dz_m).sqrt();
-                let e = o.rssi_dbm - o.model.rssi_at(r_hat);
-                let s = self.sigma_db;
-                let ln_hit = ((1.0 - self.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt())).ln()
-                    - 0.5 * e * e / (s * s);
-                if self.outlier_weight == 0.0 {
-                    ln_hit
-                } else {
-                    let ln_rand = (self.outlier_weight / self.outlier_span_db).ln();
-                    let (hi, lo) = (ln_hit.max(ln_rand), ln_hit.min(ln_rand));
-                    hi + (lo - hi).exp().ln_1p()
-                }
-            })
-            .sum()
+        let mut usable = obs.iter().filter(|o| o.rssi_usable()).peekable();
+        let mut total = 0.0;
+        if self.outlier_weight == 0.0 {
+            for o in usable {
+                let k = self.consts(o);
+                let e = rssi_residual(&k, o.beacon.x - x, o.beacon.y - y, o.dz_m * o.dz_m);
+                total += k.ln_hit + k.k * e * e;
+            }
+            return total;
+        }
+        while let Some(first) = usable.peek() {
+            let group = rssi_group_size(&self.consts(first));
+            let mut prod = 1.0;
+            for o in usable.by_ref().take(group) {
+                let k = self.consts(o);
+                let e = rssi_residual(&k, o.beacon.x - x, o.beacon.y - y, o.dz_m * o.dz_m);
+                prod *= rssi_mixture(&k, e);
+            }
+            total += approx::ln_approx(prod);
+        }
+        total
     }
 
     fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
         let n = p.len();
         rssi_weigh(self, &p.x[..n], &p.y[..n], &mut p.log_w[..n], obs);
     }
+}
+
+/// The RSSI residual `rssi - rssi_hat` in dB for a particle offset
+/// `(dx, dy)` from the beacon (`dz2` the squared height difference):
+/// `c + 5 n log10(d^2)`, the range floored at [`MIN_RANGE_M`].
+#[inline(always)]
+fn rssi_residual(k: &RssiConsts, dx: f64, dy: f64, dz2: f64) -> f64 {
+    let min_sq = MIN_RANGE_M * MIN_RANGE_M;
+    k.c + k.slope * approx::ln_approx((dx * dx + dy * dy + dz2).max(min_sq))
+}
+
+/// One beacon's mixture likelihood `hit exp(-e^2 / 2 sigma^2) + eps / span`.
+#[inline(always)]
+fn rssi_mixture(k: &RssiConsts, e: f64) -> f64 {
+    k.hit * approx::exp_neg_approx(k.k * e * e) + k.rand
 }
 
 /// How many beacons' mixture likelihoods [`RssiLogNormal::weigh`] may
@@ -264,42 +285,44 @@ fastmath::multiversion! {
     /// The block loop of [`RssiLogNormal::weigh`]. With an outlier term the
     /// per-beacon likelihoods `hit exp(-e^2 / 2 sigma^2) + eps / span` are
     /// multiplied in groups and one `ln` is taken per group, instead of one
-    /// `ln(e^a + e^b)` (an `exp` and a `ln`) per beacon.
+    /// `ln(e^a + e^b)` (an `exp` and a `ln`) per beacon. Each particle's
+    /// log-likelihood is summed in `acc` first, in the order
+    /// [`RssiLogNormal::log_likelihood`] uses, then added to its log-weight.
     fn rssi_weigh(m: &RssiLogNormal, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
-        let min_sq = MIN_RANGE_M * MIN_RANGE_M;
+        let mut acc = [0.0f64; BLOCK];
         let mut prod = [1.0f64; BLOCK];
         for ((xb, yb), wb) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(lws.chunks_mut(BLOCK)) {
-            if m.outlier_weight == 0.0 {
-                for o in obs.iter().filter(|o| o.rssi_usable()) {
-                    let k = m.consts(o);
-                    let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
-                    for ((w, &x), &y) in wb.iter_mut().zip(xb).zip(yb) {
-                        let dx = bx - x;
-                        let dy = by - y;
-                        let e = k.c + k.slope * fastmath::ln((dx * dx + dy * dy + dz2).max(min_sq));
-                        *w += k.ln_hit + k.k * e * e;
-                    }
-                }
-                continue;
-            }
-            let prod = &mut prod[..wb.len()];
+            let acc = &mut acc[..wb.len()];
+            acc.fill(0.0);
             let mut usable = obs.iter().filter(|o| o.rssi_usable()).peekable();
-            while let Some(first) = usable.peek() {
-                let group = rssi_group_size(&m.consts(first));
-                prod.fill(1.0);
-                for o in usable.by_ref().take(group) {
+            if m.outlier_weight == 0.0 {
+                for o in usable {
                     let k = m.consts(o);
                     let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
-                    for ((p, &x), &y) in prod.iter_mut().zip(xb).zip(yb) {
-                        let dx = bx - x;
-                        let dy = by - y;
-                        let e = k.c + k.slope * fastmath::ln((dx * dx + dy * dy + dz2).max(min_sq));
-                        *p *= k.hit * fastmath::exp_neg(k.k * e * e) + k.rand;
+                    for ((a, &x), &y) in acc.iter_mut().zip(xb).zip(yb) {
+                        let e = rssi_residual(&k, bx - x, by - y, dz2);
+                        *a += k.ln_hit + k.k * e * e;
                     }
                 }
-                for (w, &p) in wb.iter_mut().zip(prod.iter()) {
-                    *w += fastmath::ln(p);
+            } else {
+                let prod = &mut prod[..wb.len()];
+                while let Some(first) = usable.peek() {
+                    let group = rssi_group_size(&m.consts(first));
+                    prod.fill(1.0);
+                    for o in usable.by_ref().take(group) {
+                        let k = m.consts(o);
+                        let (bx, by, dz2) = (o.beacon.x, o.beacon.y, o.dz_m * o.dz_m);
+                        for ((p, &x), &y) in prod.iter_mut().zip(xb).zip(yb) {
+                            *p *= rssi_mixture(&k, rssi_residual(&k, bx - x, by - y, dz2));
+                        }
+                    }
+                    for (a, &p) in acc.iter_mut().zip(prod.iter()) {
+                        *a += approx::ln_approx(p);
+                    }
                 }
+            }
+            for (w, &a) in wb.iter_mut().zip(acc.iter()) {
+                *w += a;
             }
         }
     }
@@ -333,10 +356,11 @@ mod tests {
         let pure = RssiLogNormal::new(s, 0.0, 60.0).unwrap();
         let o = [obs(10.0, 0.0, 0.0, -76.0, 0.0)];
         let g = -(s * (2.0 * std::f64::consts::PI).sqrt()).ln() - 9.0 / (2.0 * s * s);
-        assert!((pure.log_likelihood(0.0, 0.0, &o) - g).abs() < 1e-12);
+        // 1e-10: the documented bound of the reduced-precision ln/exp.
+        assert!((pure.log_likelihood(0.0, 0.0, &o) - g).abs() < 1e-10);
         let mix = RssiLogNormal::new(s, 0.1, 60.0).unwrap();
         let expected = (0.9 * g.exp() + 0.1 / 60.0).ln();
-        assert!((mix.log_likelihood(0.0, 0.0, &o) - expected).abs() < 1e-12);
+        assert!((mix.log_likelihood(0.0, 0.0, &o) - expected).abs() < 1e-10);
         // Far in the tail the mixture floors at ln(eps / span).
         let far = [obs(10.0, 0.0, 0.0, 0.0, 0.0)];
         assert!((mix.log_likelihood(0.0, 0.0, &far) - (0.1f64 / 60.0).ln()).abs() < 1e-9);
@@ -356,6 +380,15 @@ mod tests {
         check_weigh(&RangeGaussian::new(0.3, 0.1).unwrap(), &p, &o);
         check_weigh(&RssiLogNormal::new(4.0, 0.05, 50.0).unwrap(), &p, &o);
         check_weigh(&RssiLogNormal::new(4.0, 0.0, 50.0).unwrap(), &p, &o);
+        // The RSSI model's scalar path does the same operations: bit-equal.
+        for m in [RssiLogNormal::new(4.0, 0.05, 50.0).unwrap(), RssiLogNormal::new(4.0, 0.0, 50.0).unwrap()] {
+            let mut q = p.clone();
+            m.weigh(&mut q, &o);
+            for i in 0..p.len() {
+                let want = p.log_w[i] + m.log_likelihood(p.x[i], p.y[i], &o);
+                assert_eq!(q.log_w[i].to_bits(), want.to_bits(), "particle {i}");
+            }
+        }
     }
 
     /// The fast `weigh` adds exactly (to 1e-9) the per-particle
@@ -367,6 +400,60 @@ mod tests {
         for (a, b) in q.log_w.iter().zip(&expected) {
             assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
         }
+    }
+
+    /// The RSSI log-likelihood with `std`'s `ln`/`exp` and the textbook
+    /// `log-sum-exp` mixture, and the error the reduced-precision path may
+    /// have against it: per beacon 1e-10 (the `exp` and the final `ln`),
+    /// plus the `ln` error of the squared range (1e-11, times `5 n / ln 10`
+    /// dB) propagated through `k e^2`, plus rounding of the sum.
+    fn rssi_exact(m: &RssiLogNormal, x: f64, y: f64, obs: &[BeaconObs]) -> (f64, f64) {
+        let (mut ll, mut tol) = (0.0, 0.0);
+        for o in obs {
+            let r_hat = ((o.beacon.x - x).powi(2) + (o.beacon.y - y).powi(2) + o.dz_m * o.dz_m).sqrt();
+            let e = o.rssi_dbm - o.model.rssi_at(r_hat);
+            let s = m.sigma_db;
+            let hit = ((1.0 - m.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt())).ln() - 0.5 * e * e / (s * s);
+            ll += if m.outlier_weight == 0.0 {
+                hit
+            } else {
+                let rand = (m.outlier_weight / m.outlier_span_db).ln();
+                let (hi, lo) = (hit.max(rand), hit.min(rand));
+                hi + (lo - hi).exp().ln_1p()
+            };
+            let de = 1e-11 * 5.0 * o.model.exponent / std::f64::consts::LN_10;
+            tol += 1e-10 + (e.abs() + de) * de / (s * s);
+        }
+        (ll, tol + 8.0 * f64::EPSILON * ll.abs())
+    }
+
+    /// The reduced-precision RSSI likelihood stays within the propagated
+    /// bound of the exact one, over positions near, far from and at the
+    /// beacons, residuals from 0 to the far tail, and several sigmas.
+    #[test]
+    fn rssi_log_likelihood_within_bound_of_exact() {
+        let o: Vec<BeaconObs> = [(0.0, 0.0, 1.0, -65.0), (5.0, 0.0, 0.5, -80.0), (2.5, 4.0, 0.0, -200.0), (9.0, 9.0, 0.0, -40.0), (-3.0, 6.0, 2.0, -95.0)]
+            .iter()
+            .map(|&(x, y, dz, r)| obs(x, y, dz, r, 0.0))
+            .collect();
+        let mut worst: f64 = 0.0;
+        for (s, eps) in [(4.0, 0.05), (4.0, 0.0), (1.0, 0.1), (8.0, 1e-6), (0.5, 0.0)] {
+            let m = RssiLogNormal::new(s, eps, 60.0).unwrap();
+            for i in 0..200_000 {
+                let x = -5.0 + 20.0 * (i as f64 * 0.618_034).fract();
+                let y = -5.0 + 20.0 * (i as f64 * 0.377_123).fract();
+                let got = m.log_likelihood(x, y, &o);
+                let (want, tol) = rssi_exact(&m, x, y, &o);
+                worst = worst.max((got - want).abs());
+                assert!((got - want).abs() <= tol, "s {s} eps {eps} at ({x}, {y}): {got} vs {want}, tol {tol:e}");
+                // With the outlier term the result is bounded regardless of
+                // the residual: the plain 1e-10-per-beacon budget holds.
+                if eps > 0.0 {
+                    assert!((got - want).abs() <= 1e-10 * o.len() as f64 + 8.0 * f64::EPSILON * want.abs(), "{got} vs {want}");
+                }
+            }
+        }
+        assert!(worst > 0.0, "the reduced-precision path should differ from std somewhere");
     }
 
     /// The dispatched (possibly AVX2) `weigh` is bit-identical to the same
@@ -404,10 +491,10 @@ mod tests {
                 let k = rl.consts(b);
                 let (dx, dy) = (b.beacon.x - p.x[i], b.beacon.y - p.y[i]);
                 let d2 = (dx * dx + dy * dy + b.dz_m * b.dz_m).max(MIN_RANGE_M * MIN_RANGE_M);
-                let e = k.c + k.slope * fastmath::ln(d2);
-                prod *= k.hit * fastmath::exp_neg(k.k * e * e) + k.rand;
+                let e = k.c + k.slope * approx::ln_approx(d2);
+                prod *= k.hit * approx::exp_neg_approx(k.k * e * e) + k.rand;
             }
-            assert_eq!(q.log_w[i].to_bits(), (p.log_w[i] + fastmath::ln(prod)).to_bits(), "rssi, particle {i}");
+            assert_eq!(q.log_w[i].to_bits(), (p.log_w[i] + approx::ln_approx(prod)).to_bits(), "rssi, particle {i}");
         }
     }
 
@@ -425,6 +512,7 @@ mod tests {
         assert!(expected.is_finite());
         assert!((p.log_w[0] - expected).abs() < 1e-9 * expected.abs(), "{} vs {expected}", p.log_w[0]);
     }
+
 
     #[test]
     fn bad_observations_are_ignored() {
