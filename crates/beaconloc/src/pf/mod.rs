@@ -246,8 +246,7 @@ fastmath::multiversion! {
         for (i, &w) in weights.iter().enumerate() {
             cum += w;
             let t = (cum - u0) * inv_step;
-            let tr = t.max(0.0) as usize;
-            let c = (tr + usize::from((tr as f64) < t)).min(m);
+            let c = resample::ceil_slot(t, m);
             let (x, y, th) = (xs[i], ys[i], ts[i]);
             if c - pos <= SLACK && pos + SLACK <= cap {
                 dx[pos..pos + SLACK].copy_from_slice(&[x; SLACK]);

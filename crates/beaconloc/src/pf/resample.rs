@@ -117,6 +117,19 @@ pub(crate) fn systematic_offset<R: rand::Rng + ?Sized>(total: f64, n: usize, rng
     rng.random::<f64>() * (total / n as f64)
 }
 
+/// `min(ceil(max(t, 0)), n)`: how many systematic slots lie below `t`.
+///
+/// Through `i64` rather than `usize`: x86-64 has single instructions for
+/// `f64 <-> i64` but none for `u64`, whose conversions take a dozen and
+/// dominated the walk. Clamping to `n` first keeps the cast exact (`n`
+/// counts particles, far below 2^53) and gives the same result.
+#[inline(always)]
+pub(crate) fn ceil_slot(t: f64, n: usize) -> usize {
+    let t = t.max(0.0).min(n as f64);
+    let tr = t as i64;
+    (tr + i64::from((tr as f64) < t)) as usize
+}
+
 /// The systematic walk: particle `i` gets the points `u0 + j step` below its
 /// cumulative weight `C_i` and not below `C_{i-1}`, i.e. the output slots
 /// `pos..c` with `c = ceil((C_i - u0) / step)` (clamped to `n`) and `pos`
@@ -137,8 +150,7 @@ pub(crate) fn systematic_walk(
     for (i, &w) in weights.iter().enumerate() {
         cum += w;
         let t = (cum - u0) * inv_step;
-        let tr = t.max(0.0) as usize;
-        let c = (tr + usize::from((tr as f64) < t)).min(n);
+        let c = ceil_slot(t, n);
         emit(i, pos, c);
         pos = c;
         if w > 0.0 {
@@ -338,6 +350,29 @@ impl Resampler for ResamplerKind {
 mod tests {
     use super::*;
     use crate::seeded_rng;
+
+    /// The `i64` slot count equals the previous `usize` formula, including
+    /// exact integers, values just around them, negative and NaN; beyond
+    /// `usize::MAX`, where that formula overflowed, it is `n`.
+    #[test]
+    fn ceil_slot_matches_usize_formula() {
+        let old = |t: f64, n: usize| {
+            let tr = t.max(0.0) as usize;
+            (tr + usize::from((tr as f64) < t)).min(n)
+        };
+        let mut ts = vec![f64::NAN, -1.0, -0.0, 0.0, 1e-300, 1e18, f64::NEG_INFINITY];
+        for k in 0..2000 {
+            let v = k as f64 * 0.5;
+            ts.extend([v, v.next_up(), v.next_down(), v + 0.123]);
+        }
+        for n in [1usize, 7, 1000, 1_000_000] {
+            for &t in &ts {
+                assert_eq!(ceil_slot(t, n), old(t, n), "t {t} n {n}");
+            }
+            assert_eq!(ceil_slot(1e30, n), n);
+            assert_eq!(ceil_slot(f64::INFINITY, n), n);
+        }
+    }
 
     #[test]
     fn names_round_trip() {
