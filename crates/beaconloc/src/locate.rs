@@ -325,6 +325,15 @@ pub fn locate<O: LocateObserver>(
     if s.rssi.is_empty() {
         return Err(Error::NotEnoughData("no RSSI samples for known beacons".into()));
     }
+    // Readers sort by time (and count what they reordered); a scenario built
+    // in code must be sorted too, or time would run backwards in the filters.
+    let backwards = |a: f64, b: f64| a.is_nan() || b.is_nan() || a > b;
+    if s.rssi.windows(2).any(|w| backwards(w[0].t_s, w[1].t_s)) {
+        return Err(Error::InvalidParameter { name: "rssi", value: "unsorted".into(), why: "samples must be sorted by time" });
+    }
+    if s.odom.windows(2).any(|w| backwards(w[0].t_s, w[1].t_s)) {
+        return Err(Error::InvalidParameter { name: "odom", value: "unsorted".into(), why: "samples must be sorted by time" });
+    }
     match method {
         Method::ParticleFilter => locate_pf(s, models, cfg, observer),
         _ => locate_periodic(s, method, models, cfg, observer),

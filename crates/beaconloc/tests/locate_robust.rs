@@ -78,6 +78,22 @@ fn two_beacons_give_too_few_and_no_rssi_is_an_error() {
     assert!(locate(&s, Method::ParticleFilter, &models[..1], &config(), &mut ()).is_err());
 }
 
+/// Time going backwards in a scenario built in code (the readers sort and
+/// count) is refused instead of running the filters backwards.
+#[test]
+fn unsorted_series_are_refused() {
+    let mut rssi: Vec<_> = (0..50).map(|k| (k as f64 * 0.1, k % 3, -65.0)).collect();
+    rssi.swap(10, 20);
+    let s = scenario(vec![(0.0, 0.0), (5.0, 0.0), (0.0, 5.0)], rssi, true);
+    let models = vec![PathLossModel::new(-59.0, 2.0).unwrap(); 3];
+    let e = locate(&s, Method::ParticleFilter, &models, &config(), &mut ()).unwrap_err();
+    assert!(e.to_string().contains("rssi"), "{e}");
+    let mut s = scenario(vec![(0.0, 0.0), (5.0, 0.0), (0.0, 5.0)], vec![(0.0, 0, -60.0)], true);
+    s.odom.swap(3, 4);
+    let e = locate(&s, Method::ParticleFilter, &models, &config(), &mut ()).unwrap_err();
+    assert!(e.to_string().contains("odom"), "{e}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 40, rng_seed: proptest::test_runner::RngSeed::Fixed(3), ..ProptestConfig::default() })]
 
