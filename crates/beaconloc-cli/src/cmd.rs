@@ -1,11 +1,12 @@
 //! The subcommands.
 
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, PathLossFit};
+use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, samples_by_beacon, PathLossFit};
 use beaconloc::locate::{self, resolve_models, Method, ModelSource};
 use beaconloc::metrics;
 use beaconloc::pf::ThesisOdometry;
@@ -139,18 +140,18 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     }
     let mut beacons = s.beacons.clone();
     let mut json = Vec::new();
-    let mut out = std::io::stdout().lock();
-    let samples_of = |b: Option<usize>| -> Vec<(f64, f64)> {
-        s.calibration.iter().filter(|c| b.is_none_or(|b| c.beacon == b)).map(|c| (c.distance_m, c.rssi_dbm)).collect()
-    };
-    let pooled = samples_of(None);
+    // The table is printed after beacons.csv is written, so a reader that
+    // closes the pipe early (`| head`) cannot stop the file from being written.
+    let mut out = String::new();
+    let per_beacon = samples_by_beacon(&s.calibration, s.beacons.len())?;
+    let pooled: Vec<(f64, f64)> = per_beacon.iter().flatten().copied().collect();
     // (label, samples, beacon index; None for the pooled fit)
     type Row = (String, Vec<(f64, f64)>, Option<usize>);
     let mut rows: Vec<Row> = s
         .beacons
         .iter()
         .enumerate()
-        .map(|(i, b)| (b.id.to_string(), samples_of(Some(i)), Some(i)))
+        .map(|(i, b)| (b.id.to_string(), per_beacon[i].clone(), Some(i)))
         .collect();
     rows.push(("(pooled)".into(), pooled, None));
     if !a.json {
@@ -209,6 +210,7 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     };
     beaconloc_io::write_beacons(&dest, &beacons).with_context(|| format!("writing {}", dest.display()))?;
     eprintln!("wrote {}", dest.display());
+    std::io::stdout().lock().write_all(out.as_bytes())?;
     Ok(())
 }
 

@@ -208,3 +208,17 @@ fn no_odometry_and_no_fingerprints() {
     let (pf, gn) = (mean(&v, "pf_ab"), mean(&v, "trilat-gn_ab"));
     assert!(pf < 0.8 * gn, "random-walk particle filter {pf} m vs trilateration {gn} m");
 }
+
+/// Regression: `beaconloc calibrate ... | head -1` closed the pipe before
+/// beacons.csv was written, and the broken pipe (rightly not an error)
+/// silently lost the file. The file is now written before the table.
+#[test]
+fn r_calibrate_into_closed_pipe_still_writes_beacons() {
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("beacons.csv");
+    let mut child = bin().arg("calibrate").arg(example()).arg("--out").arg(&out).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+    drop(child.stdout.take());
+    assert!(child.wait().unwrap().success());
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 4);
+}

@@ -13,7 +13,7 @@
 
 use std::fmt;
 
-use crate::calibration::fit_least_squares;
+use crate::calibration::{fit_least_squares, samples_by_beacon};
 use crate::error::{positive, Error, Result};
 use crate::filter::{FilterBank, FilterSpec};
 use crate::fingerprint::{self, KnnConfig, RadioMap};
@@ -64,15 +64,12 @@ pub enum Calibrate {
 /// calibration as `calibrate` says, else `default`. A fit that is badly
 /// conditioned (the thesis's beacon C) is not used.
 pub fn resolve_models(s: &Scenario, default: PathLossModel, calibrate: Calibrate) -> Vec<(PathLossModel, ModelSource)> {
-    let samples = |b: Option<usize>| -> Vec<(f64, f64)> {
-        s.calibration
-            .iter()
-            .filter(|c| b.is_none_or(|b| c.beacon == b))
-            .map(|c| (c.distance_m, c.rssi_dbm))
-            .collect()
-    };
+    // Samples of beacons outside the list cannot occur in a scenario read
+    // from disk; if a caller built one, no beacon gets a fitted model.
+    let per_beacon = samples_by_beacon(&s.calibration, s.beacons.len()).unwrap_or_default();
+    let all: Vec<(f64, f64)> = per_beacon.iter().flatten().copied().collect();
     let good = |v: &[(f64, f64)]| fit_least_squares(v, 3.0).ok().filter(|f| f.conditioning.ok).map(|f| f.model);
-    let pooled = if calibrate == Calibrate::None { None } else { good(&samples(None)) };
+    let pooled = if calibrate == Calibrate::None { None } else { good(&all) };
     s.beacons
         .iter()
         .enumerate()
@@ -81,7 +78,7 @@ pub fn resolve_models(s: &Scenario, default: PathLossModel, calibrate: Calibrate
                 return (m, ModelSource::BeaconsCsv);
             }
             if calibrate == Calibrate::PerBeacon {
-                if let Some(m) = good(&samples(Some(i))) {
+                if let Some(m) = per_beacon.get(i).and_then(|v| good(v)) {
                     return (m, ModelSource::Calibration);
                 }
             }
