@@ -95,8 +95,13 @@ fn run_all(s: &Scenario, methods: &[Method], filters: &str, tuning: &Tuning, mod
 }
 
 fn locate_cmd(a: LocateArgs) -> Result<()> {
-    let s = load(&a.scenario)?;
+    // Settings first: a typo in a flag should not wait for a large folder to load.
     let methods = config::methods(&a.method)?;
+    for f in config::filters(&a.filter)? {
+        a.tuning.locate_config(f)?;
+    }
+    a.tuning.models()?;
+    let s = load(&a.scenario)?;
     let models = models_for(&s, &a.tuning)?;
     let poses = run_all(&s, &methods, &a.filter, &a.tuning, &models)?;
     let out = a.out.unwrap_or_else(|| a.scenario.join("poses.csv"));
