@@ -115,12 +115,31 @@ fn evaluate_cmd(a: EvaluateArgs) -> Result<()> {
     if s.truth.is_empty() {
         bail!("{}: truth.csv is missing or empty; evaluation needs ground truth", a.scenario.display());
     }
-    let poses = beaconloc_io::read_poses(&a.poses).with_context(|| format!("reading {}", a.poses.display()))?;
+    let mut poses = beaconloc_io::read_poses(&a.poses).with_context(|| format!("reading {}", a.poses.display()))?;
+    if let Some(t_min) = a.t_min {
+        if !t_min.is_finite() {
+            return Err(anyhow::Error::new(config::UsageError(format!("--t-min {t_min} must be finite"))));
+        }
+        poses.retain(|p| p.t_s >= t_min);
+    }
+    if a.static_only {
+        let meta = beaconloc_io::read_meta(&a.scenario)?.with_context(|| {
+            format!("--static-only needs {}", a.scenario.join(beaconloc_io::META_FILE).display())
+        })?;
+        let parked = meta.parked_intervals(&a.scenario.join(beaconloc_io::META_FILE))?;
+        if parked.is_empty() {
+            bail!("{}: no static_intervals (needed for --static-only)", a.scenario.join(beaconloc_io::META_FILE).display());
+        }
+        poses.retain(|p| parked.iter().any(|&(t0, t1)| p.t_s >= t0 && p.t_s <= t1));
+    }
     let results = metrics::evaluate(&s.truth, &poses);
     let mut out = std::io::stdout().lock();
     if a.json {
         let name = a.scenario.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-        writeln!(out, "{}", serde_json::to_string_pretty(&table::accuracy_json(&name, &results))?)?;
+        let mut v = table::accuracy_json(&name, &results);
+        v["static_only"] = serde_json::json!(a.static_only);
+        v["t_min"] = serde_json::json!(a.t_min);
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else {
         write!(out, "{}", table::accuracy(&results))?;
     }
@@ -229,12 +248,29 @@ fn simulate_preset(name: &str, seed: u64) -> Result<(Scenario, sim::SimTruth)> {
     Ok(sim::simulate(&cfg, &noise, &mut rng)?)
 }
 
+/// scenario.yaml for a simulated scenario: what made it, and where the
+/// robot was parked (for `evaluate --static-only`).
+fn sim_meta(preset: &str, seed: u64, truth: &sim::SimTruth) -> beaconloc_io::ScenarioMeta {
+    beaconloc_io::ScenarioMeta {
+        name: Some(preset.to_string()),
+        description: Some(format!(
+            "simulated by beaconloc {} (preset {preset}, seed {seed}): {} of {} advertisements received",
+            env!("CARGO_PKG_VERSION"),
+            truth.received,
+            truth.advertisements
+        )),
+        seed: Some(seed),
+        static_intervals: truth.parked.iter().map(|&(t0, t1, p)| vec![t0, t1, p.x, p.y]).collect(),
+    }
+}
+
 fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     if a.out.join("beacons.csv").exists() {
         bail!("{} already holds a scenario (beacons.csv); choose another --out", a.out.display());
     }
     let (s, truth) = simulate_preset(&a.preset, a.seed)?;
     beaconloc_io::write_scenario(&a.out, &s).with_context(|| format!("writing {}", a.out.display()))?;
+    beaconloc_io::write_meta(&a.out, &sim_meta(&a.preset, a.seed, &truth))?;
     eprintln!(
         "wrote {}: {} beacons, {} of {} advertisements received, {} truth rows, {} odometry rows",
         a.out.display(),
@@ -248,7 +284,7 @@ fn simulate_cmd(a: SimulateArgs) -> Result<()> {
 }
 
 fn demo(a: DemoArgs) -> Result<()> {
-    let (s, _truth) = simulate_preset("thesis-lab", a.seed)?;
+    let (s, truth) = simulate_preset("thesis-lab", a.seed)?;
     let mut tuning = default_tuning();
     tuning.seed = a.seed;
     eprintln!("beaconloc demo: the thesis's lab (experiment 5.5), simulated with seed {}", a.seed);
@@ -265,6 +301,7 @@ fn demo(a: DemoArgs) -> Result<()> {
     let results = metrics::evaluate(&s.truth, &poses);
     if let Some(dir) = &a.out {
         beaconloc_io::write_scenario(dir, &s).with_context(|| format!("writing {}", dir.display()))?;
+        beaconloc_io::write_meta(dir, &sim_meta("thesis-lab", a.seed, &truth))?;
         let p = dir.join("poses.csv");
         beaconloc_io::write_poses(&p, &poses).with_context(|| format!("writing {}", p.display()))?;
         eprintln!("wrote {} and {}", dir.display(), p.display());

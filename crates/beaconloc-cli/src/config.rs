@@ -77,6 +77,13 @@ pub struct EvaluateArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Ignore estimates before this time, s (e.g. the filter's start-up).
+    #[arg(long, allow_hyphen_values = true)]
+    pub t_min: Option<f64>,
+    /// Score only estimates inside scenario.yaml's `static_intervals`
+    /// (the robot parked at a measurement point, as in thesis 5.5).
+    #[arg(long)]
+    pub static_only: bool,
 }
 
 #[derive(Debug, Args)]

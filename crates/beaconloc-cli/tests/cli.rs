@@ -97,6 +97,14 @@ fn simulate_then_locate_round_trip() {
     ok(bin().arg("locate").arg(&sc).args(["--method", "pf,trilat-gn", "--out"]).arg(&poses));
     let v = eval_json(&sc, &poses);
     assert!(mean(&v, "pf_ab") < 1.0);
+    // scenario.yaml records where the robot was parked: 11 points.
+    let meta = std::fs::read_to_string(sc.join("scenario.yaml")).unwrap();
+    assert!(meta.contains("seed: 3") && meta.contains("static_intervals"), "{meta}");
+    let s: serde_json::Value = serde_json::from_str(&ok(bin().arg("evaluate").arg(&sc).arg(&poses).args(["--json", "--static-only"]))).unwrap();
+    let parked = s["methods"]["trilat-gn_ab"]["count"].as_u64().unwrap();
+    let all = v["methods"]["trilat-gn_ab"]["count"].as_u64().unwrap();
+    assert!(parked > 200 && parked < all, "{parked} of {all}");
+    assert_eq!(s["static_only"], serde_json::json!(true));
 }
 
 #[test]

@@ -46,13 +46,32 @@ fn evaluators_agree_on_peer_poses() {
         .arg(&poses)
         .arg("--json")))
     .unwrap();
-    for m in ["trilat_gn_ma5", "knn3_ma5"] {
-        for k in ["count", "mean", "median", "p90", "rmse", "max"] {
-            let a = theirs["methods"][m][k].as_f64().unwrap();
-            let b = ours["methods"][m][k].as_f64().unwrap();
-            assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "{m} {k}: peer {a}, ours {b}");
+    let same = |theirs: &serde_json::Value, ours: &serde_json::Value| {
+        for m in ["trilat_gn_ma5", "knn3_ma5"] {
+            for k in ["count", "mean", "median", "p90", "rmse", "max"] {
+                let a = theirs["methods"][m][k].as_f64().unwrap();
+                let b = ours["methods"][m][k].as_f64().unwrap();
+                assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "{m} {k}: peer {a}, ours {b}");
+            }
         }
-    }
+    };
+    same(&theirs, &ours);
+    // Parked intervals only (scenario.yaml's static_intervals) and a start-up cut.
+    let theirs: serde_json::Value = serde_json::from_str(&ok(Command::new(&py)
+        .arg(peers().join("evaluate.py"))
+        .arg(&scen)
+        .arg("--poses")
+        .arg(&poses)
+        .args(["--json", "--static-only", "--t-min", "30"])))
+    .unwrap();
+    let ours: serde_json::Value = serde_json::from_str(&ok(Command::new(env!("CARGO_BIN_EXE_beaconloc"))
+        .arg("evaluate")
+        .arg(&scen)
+        .arg(&poses)
+        .args(["--json", "--static-only", "--t-min", "30"])))
+    .unwrap();
+    assert!(ours["methods"]["knn3_ma5"]["count"].as_u64().unwrap() < 350);
+    same(&theirs, &ours);
 }
 
 /// On identical inputs our Gauss-Newton trilateration and the peer's agree

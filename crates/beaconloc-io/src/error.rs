@@ -108,6 +108,17 @@ pub enum IoError {
         /// The line of the first definition.
         first_line: u64,
     },
+    /// `scenario.yaml` is not valid YAML, or a field beaconloc reads has
+    /// the wrong type or value.
+    #[error("{}{}: {why}", path.display(), line.map(|l| format!(" line {l}")).unwrap_or_default())]
+    Yaml {
+        /// The file.
+        path: PathBuf,
+        /// The line, when the parser knows it.
+        line: Option<u64>,
+        /// What is wrong.
+        why: String,
+    },
     /// Data given to a writer that the readers would reject or could not
     /// give back unchanged (a NaN, an empty or duplicate beacon id, a beacon
     /// index out of range...). Nothing is written to `path` in that case.
@@ -154,6 +165,7 @@ impl IoError {
             | IoError::NonFinite { line, .. }
             | IoError::DuplicateBeacon { line, .. }
             | IoError::Unwritable { line, .. } => Some(*line),
+            IoError::Yaml { line, .. } => *line,
             IoError::MissingFile { .. } | IoError::Io { .. } | IoError::Empty { .. } => None,
         }
     }
@@ -170,7 +182,8 @@ impl IoError {
             | IoError::Parse { path, .. }
             | IoError::NonFinite { path, .. }
             | IoError::DuplicateBeacon { path, .. }
-            | IoError::Unwritable { path, .. } => path,
+            | IoError::Unwritable { path, .. }
+            | IoError::Yaml { path, .. } => path,
         }
     }
 }

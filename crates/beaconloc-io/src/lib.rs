@@ -33,11 +33,13 @@
 #![deny(missing_docs)]
 
 mod error;
+mod meta;
 mod read;
 mod report;
 mod write;
 
 pub use error::IoError;
+pub use meta::{read_meta, write_meta, ScenarioMeta, META_FILE};
 pub use read::{
     read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_truth,
 };
