@@ -331,36 +331,43 @@ pub fn locate<O: LocateObserver>(
     if s.odom.windows(2).any(|w| backwards(w[0].t_s, w[1].t_s)) {
         return Err(Error::InvalidParameter { name: "odom", value: "unsorted".into(), why: "samples must be sorted by time" });
     }
-    match method {
-        Method::ParticleFilter => locate_pf(s, models, cfg, observer),
-        _ => locate_periodic(s, method, models, cfg, observer),
-    }
+    let periodic = match method {
+        Method::ParticleFilter => return locate_pf(s, models, cfg, observer),
+        Method::Trilateration(solver) => {
+            Periodic::Trilateration(TrilatConfig { solver, receiver_z_m: cfg.receiver_z_m, ..cfg.trilat })
+        }
+        Method::Knn { k, weighted } => Periodic::Knn(
+            Box::new(RadioMap::from_rows(&s.fingerprints, s.beacons.len())?),
+            KnnConfig { k, weighted, ..cfg.knn },
+        ),
+    };
+    locate_periodic(s, &periodic, &label(&method, &cfg.filter), models, cfg, observer)
+}
+
+/// The once-per-period localizers, resolved with their settings.
+enum Periodic {
+    Trilateration(TrilatConfig),
+    Knn(Box<RadioMap>, KnnConfig),
 }
 
 fn locate_periodic<O: LocateObserver>(
     s: &Scenario,
-    method: Method,
+    periodic: &Periodic,
+    name: &str,
     models: &[PathLossModel],
     cfg: &LocateConfig,
     observer: &mut O,
 ) -> Result<(Vec<PoseEstimate>, LocateStats)> {
-    let name = label(&method, &cfg.filter);
     let mut bank = FilterBank::new(cfg.filter, s.beacons.len(), cfg.max_age_s)?;
     let mut stats = LocateStats::default();
-    let radio_map = match method {
-        Method::Knn { .. } => Some(RadioMap::from_rows(&s.fingerprints, s.beacons.len())?),
-        _ => None,
+    let estimate = |t_s: f64, p: Point2, covariance: Cov2| PoseEstimate {
+        t_s,
+        x_m: p.x,
+        y_m: p.y,
+        theta_rad: None,
+        method: name.to_string(),
+        covariance: Some(covariance),
     };
-    let mut tcfg = cfg.trilat;
-    if let Method::Trilateration(solver) = method {
-        tcfg.solver = solver;
-    }
-    tcfg.receiver_z_m = cfg.receiver_z_m;
-    let mut kcfg = cfg.knn;
-    if let Method::Knn { k, weighted } = method {
-        kcfg.k = k;
-        kcfg.weighted = weighted;
-    }
     let t_first = s.rssi[0].t_s;
     let t_last = s.rssi[s.rssi.len() - 1].t_s;
     let mut out = Vec::new();
@@ -376,62 +383,38 @@ fn locate_periodic<O: LocateObserver>(
             }
             next += 1;
         }
-        let current = bank.current(tick);
-        match method {
-            Method::Trilateration(_) => {
+        match periodic {
+            Periodic::Trilateration(tcfg) => {
                 obs.clear();
-                for c in current.iter() {
-                    let (b, rssi) = (c.beacon, c.rssi_dbm);
-                    let m = &models[b];
-                    let range = m.range_for(rssi);
-                    let beacon = &s.beacons[b];
+                for c in bank.current(tick) {
+                    let m = &models[c.beacon];
+                    let range_m = m.range_for(c.rssi_dbm);
+                    let beacon = &s.beacons[c.beacon];
                     obs.push(RangeObs {
                         beacon: beacon.position,
                         beacon_z_m: beacon.z_m,
-                        range_m: range,
-                        sigma_m: m.range_sigma(range, cfg.sigma_db).max(0.05),
+                        range_m,
+                        sigma_m: m.range_sigma(range_m, cfg.sigma_db).max(0.05),
                     });
                 }
-                match trilat::solve(&obs, &tcfg) {
+                match trilat::solve(&obs, tcfg) {
                     Ok(fix) => {
                         if fix.outside_area {
                             stats.outside_area += 1;
                         }
-                        out.push(PoseEstimate {
-                            t_s: tick,
-                            x_m: fix.position.x,
-                            y_m: fix.position.y,
-                            theta_rad: None,
-                            method: name.clone(),
-                            covariance: Some(fix.covariance),
-                        });
+                        out.push(estimate(tick, fix.position, fix.covariance));
                     }
                     Err(why) => stats.no_fix(why.to_string()),
                 }
             }
-            Method::Knn { .. } => {
-                let mut v = vec![None; s.beacons.len()];
-                for c in current.iter() {
-                    v[c.beacon] = Some(c.rssi_dbm);
+            Periodic::Knn(map, kcfg) => match fingerprint::locate(map, &bank.current_vector(tick), kcfg, previous) {
+                Ok(fix) => {
+                    previous = Some(fix.position);
+                    let var = fix.spread_m * fix.spread_m;
+                    out.push(estimate(tick, fix.position, Cov2 { xx: var, yy: var, xy: 0.0 }));
                 }
-                let map = radio_map.as_ref().ok_or_else(|| Error::NotEnoughData("no radio map".into()))?;
-                match fingerprint::locate(map, &v, &kcfg, previous) {
-                    Ok(fix) => {
-                        previous = Some(fix.position);
-                        let var = fix.spread_m * fix.spread_m;
-                        out.push(PoseEstimate {
-                            t_s: tick,
-                            x_m: fix.position.x,
-                            y_m: fix.position.y,
-                            theta_rad: None,
-                            method: name.clone(),
-                            covariance: Some(Cov2 { xx: var, yy: var, xy: 0.0 }),
-                        });
-                    }
-                    Err(e) => stats.no_fix(e.to_string()),
-                }
-            }
-            Method::ParticleFilter => unreachable!("handled by locate_pf"),
+                Err(e) => stats.no_fix(e.to_string()),
+            },
         }
         observer.progress(tick - t_first, t_last - t_first);
         tick += cfg.period_s;
