@@ -111,12 +111,6 @@ pub struct MethodEvaluation {
 /// scores less.
 pub fn evaluate(truth: &[TruthSample], poses: &[PoseEstimate]) -> BTreeMap<String, MethodEvaluation> {
     let mut out: BTreeMap<String, MethodEvaluation> = BTreeMap::new();
-    let (t0, t1) = match (truth.first(), truth.last()) {
-        (Some(a), Some(b)) => (a.t_s, b.t_s),
-        _ => (0.0, 0.0),
-    };
-    let n_bins = ((t1 - t0).floor() as usize).max(1);
-    let mut bins: BTreeMap<String, Vec<bool>> = BTreeMap::new();
     for p in poses {
         let m = out.entry(p.method.clone()).or_insert_with(|| MethodEvaluation {
             estimates: 0,
@@ -130,20 +124,24 @@ pub fn evaluate(truth: &[TruthSample], poses: &[PoseEstimate]) -> BTreeMap<Strin
             continue;
         }
         if let Some(g) = truth_at(truth, p.t_s) {
-            let e = g.distance(&Point2::new(p.x_m, p.y_m));
             m.scored += 1;
-            m.errors.push((p.t_s, e));
-            let b = (((p.t_s - t0).floor()) as usize).min(n_bins - 1);
-            bins.entry(p.method.clone()).or_insert_with(|| vec![false; n_bins])[b] = true;
+            m.errors.push((p.t_s, g.distance(&Point2::new(p.x_m, p.y_m))));
         }
     }
-    for (name, m) in out.iter_mut() {
+    let (t0, t1) = match (truth.first(), truth.last()) {
+        (Some(a), Some(b)) => (a.t_s, b.t_s),
+        _ => (0.0, 0.0),
+    };
+    let n_bins = ((t1 - t0).floor() as usize).max(1);
+    for m in out.values_mut() {
         let errs: Vec<f64> = m.errors.iter().map(|e| e.1).collect();
         m.stats = ErrorStats::from_errors(&errs);
-        m.availability = bins
-            .get(name)
-            .map(|b| b.iter().filter(|v| **v).count() as f64 / n_bins as f64)
-            .unwrap_or(0.0);
+        // Scored estimates lie inside [t0, t1], so every bin index is valid.
+        let mut bins = vec![false; n_bins];
+        for &(t, _) in &m.errors {
+            bins[((t - t0).floor() as usize).min(n_bins - 1)] = true;
+        }
+        m.availability = bins.iter().filter(|b| **b).count() as f64 / n_bins as f64;
     }
     out
 }
