@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, samples_by_beacon, PathLossFit};
-use beaconloc::locate::{self, resolve_models, Method, ModelSource};
+use beaconloc::locate::{self, resolve_models, Calibrate, LocateConfig, Method, ModelSource};
 use beaconloc::metrics;
 use beaconloc::pf::ThesisOdometry;
 use beaconloc::sim;
@@ -40,9 +40,10 @@ fn load(dir: &Path) -> Result<Scenario> {
     Ok(s)
 }
 
-/// Models for every beacon, printed to stderr with where each came from.
-fn models_for(s: &Scenario, tuning: &Tuning) -> Result<Vec<PathLossModel>> {
-    let (calibrate, default, forced) = tuning.models()?;
+/// Models for every beacon, as [`Tuning::models`] chose, printed to stderr
+/// with where each came from.
+fn models_for(s: &Scenario, choice: (Calibrate, PathLossModel, bool)) -> Vec<PathLossModel> {
+    let (calibrate, default, forced) = choice;
     let resolved: Vec<(PathLossModel, ModelSource)> = if forced {
         s.beacons.iter().map(|_| (default, ModelSource::Default)).collect()
     } else {
@@ -57,22 +58,21 @@ fn models_for(s: &Scenario, tuning: &Tuning) -> Result<Vec<PathLossModel>> {
             if forced { "--thesis-model".to_string() } else { src.to_string() }
         );
     }
-    Ok(resolved.into_iter().map(|(m, _)| m).collect())
+    resolved.into_iter().map(|(m, _)| m).collect()
 }
 
-/// Runs every (method, filter) pair; prints what gave no fix.
-fn run_all(s: &Scenario, methods: &[Method], filters: &str, tuning: &Tuning, models: &[PathLossModel]) -> Result<Vec<PoseEstimate>> {
+/// Runs every (method, configuration) pair; prints what gave no fix.
+fn run_all(s: &Scenario, methods: &[Method], configs: &[LocateConfig], models: &[PathLossModel]) -> Result<Vec<PoseEstimate>> {
     let mut all = Vec::new();
-    for f in config::filters(filters)? {
-        let cfg = tuning.locate_config(f)?;
+    for cfg in configs {
         for m in methods {
             if matches!(m, Method::Knn { .. }) && s.fingerprints.is_empty() {
                 eprintln!("{}: skipped, the scenario has no fingerprints.csv", m.label());
                 continue;
             }
-            let label = locate::label(m, &f);
+            let label = locate::label(m, &cfg.filter);
             let mut bar = Bar::new(&label);
-            let (poses, stats) = locate::locate(s, *m, models, &cfg, &mut bar).with_context(|| format!("method {label}"))?;
+            let (poses, stats) = locate::locate(s, *m, models, cfg, &mut bar).with_context(|| format!("method {label}"))?;
             drop(bar);
             let mut notes = Vec::new();
             for (why, n) in &stats.no_fix {
@@ -97,13 +97,11 @@ fn run_all(s: &Scenario, methods: &[Method], filters: &str, tuning: &Tuning, mod
 fn locate_cmd(a: LocateArgs) -> Result<()> {
     // Settings first: a typo in a flag should not wait for a large folder to load.
     let methods = config::methods(&a.method)?;
-    for f in config::filters(&a.filter)? {
-        a.tuning.locate_config(f)?;
-    }
-    a.tuning.models()?;
+    let configs = a.tuning.locate_configs(&a.filter)?;
+    let choice = a.tuning.models()?;
     let s = load(&a.scenario)?;
-    let models = models_for(&s, &a.tuning)?;
-    let poses = run_all(&s, &methods, &a.filter, &a.tuning, &models)?;
+    let models = models_for(&s, choice);
+    let poses = run_all(&s, &methods, &configs, &models)?;
     let out = a.out.unwrap_or_else(|| a.scenario.join("poses.csv"));
     beaconloc_io::write_poses(&out, &poses).with_context(|| format!("writing {}", out.display()))?;
     eprintln!("wrote {}: {} rows", out.display(), poses.len());
@@ -288,13 +286,13 @@ fn demo(a: DemoArgs) -> Result<()> {
     let mut tuning = default_tuning();
     tuning.seed = a.seed;
     eprintln!("beaconloc demo: the thesis's lab (experiment 5.5), simulated with seed {}", a.seed);
-    let models = models_for(&s, &tuning)?;
-    let mut poses = run_all(&s, &Method::all(), "ab", &tuning, &models)?;
+    let configs = tuning.locate_configs("ab")?;
+    let models = models_for(&s, tuning.models()?);
+    let mut poses = run_all(&s, &Method::all(), &configs, &models)?;
     // The thesis's hand-tuned model (a = 50, b = 50) for every beacon.
-    let mut hand = tuning.clone();
-    hand.thesis_model = Some("50,50".into());
-    let hand_models = models_for(&s, &hand)?;
-    for mut p in run_all(&s, &[Method::Trilateration(beaconloc::trilat::Solver::GaussNewton)], "ab", &hand, &hand_models)? {
+    let hand = PathLossModel::from_thesis_ab(50.0, 50.0)?;
+    let hand_models = models_for(&s, (Calibrate::None, hand, true));
+    for mut p in run_all(&s, &[Method::Trilateration(beaconloc::trilat::Solver::GaussNewton)], &configs, &hand_models)? {
         p.method = format!("{}_hand-tuned-50-50", p.method);
         poses.push(p);
     }

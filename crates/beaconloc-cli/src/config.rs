@@ -247,7 +247,8 @@ pub fn filters(s: &str) -> Result<Vec<FilterSpec>> {
 }
 
 impl Tuning {
-    /// How to fill in models, and the default (or forced thesis) model.
+    /// How to fill in models, and the default (or forced thesis) model;
+    /// the flag is true when `--thesis-model` forces one model on every beacon.
     pub fn models(&self) -> Result<(Calibrate, PathLossModel, bool)> {
         if let Some(ab) = &self.thesis_model {
             let [a, b] = list_f64::<2>("thesis-model", ab)?;
@@ -262,6 +263,12 @@ impl Tuning {
         };
         let m = PathLossModel::new(self.rssi_at_1m, self.exponent).map_err(|e| usage(format!("default model: {e}")))?;
         Ok((c, m, false))
+    }
+
+    /// One validated pipeline configuration per filter in `filters` (the
+    /// `--filter` list).
+    pub fn locate_configs(&self, filters: &str) -> Result<Vec<LocateConfig>> {
+        self::filters(filters)?.into_iter().map(|f| self.locate_config(f)).collect()
     }
 
     /// The validated pipeline configuration for `filter`.
