@@ -153,12 +153,15 @@ fn fit_label(f: &PathLossFit) -> String {
 }
 
 fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
-    let s = load(&a.scenario)?;
-    if s.calibration.is_empty() {
-        bail!("{}: calibration.csv is missing or empty; calibration needs it", a.scenario.display());
+    if a.fit != "ls" && a.fit != "two-point" {
+        return Err(anyhow::Error::new(config::UsageError(format!("--fit `{}` (valid: ls, two-point)", a.fit))));
     }
     if !(a.outlier_k.is_finite() && a.outlier_k > 0.0) {
         return Err(anyhow::Error::new(config::UsageError(format!("--outlier-k {} must be > 0", a.outlier_k))));
+    }
+    let s = load(&a.scenario)?;
+    if s.calibration.is_empty() {
+        bail!("{}: calibration.csv is missing or empty; calibration needs it", a.scenario.display());
     }
     let mut beacons = s.beacons.clone();
     let mut json = Vec::new();
@@ -172,8 +175,9 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
     let mut rows: Vec<Row> = s
         .beacons
         .iter()
+        .zip(per_beacon)
         .enumerate()
-        .map(|(i, b)| (b.id.to_string(), per_beacon[i].clone(), Some(i)))
+        .map(|(i, (b, samples))| (b.id.to_string(), samples, Some(i)))
         .collect();
     rows.push(("(pooled)".into(), pooled, None));
     if !a.json {
@@ -218,9 +222,6 @@ fn calibrate_cmd(a: CalibrateArgs) -> Result<()> {
                 Err(e) => eprintln!("beacon {name}: no fit ({e}); keeping its previous model"),
             }
         }
-    }
-    if a.fit != "ls" && a.fit != "two-point" {
-        return Err(anyhow::Error::new(config::UsageError(format!("--fit `{}` (valid: ls, two-point)", a.fit))));
     }
     if a.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&json)?)?;
