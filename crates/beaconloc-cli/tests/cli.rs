@@ -113,6 +113,7 @@ fn calibrate_writes_beacons_and_flags_nothing_on_good_data() {
     let out = dir.path().join("beacons.csv");
     let s = ok(bin().arg("calibrate").arg(example()).arg("--out").arg(&out));
     assert!(s.contains("(pooled)"), "{s}");
+    assert!(!s.contains("ILL-CONDITIONED"), "{s}");
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.lines().next().unwrap().contains("rssi_at_1m"), "{text}");
     assert_eq!(text.lines().count(), 4, "{text}");
