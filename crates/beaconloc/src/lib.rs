@@ -22,6 +22,7 @@ pub mod filter;
 pub mod fingerprint;
 pub mod geometry;
 pub mod grid;
+pub mod laser;
 pub mod metrics;
 pub mod pathloss;
 pub mod pf;
