@@ -156,8 +156,7 @@ mod tests {
             rssi: rssi.iter().map(|&t_s| RssiSample { t_s, beacon: 0, rssi_dbm: -60.0 }).collect(),
             odom: odom.iter().map(|&t_s| OdomSample { t_s, pose_in_odom: Pose2::new(0.0, 0.0, 0.0) }).collect(),
             truth: truth.iter().map(|&t_s| TruthSample { t_s, x_m: 0.0, y_m: 0.0, theta_rad: None }).collect(),
-            calibration: vec![],
-            fingerprints: vec![],
+            ..Scenario::default()
         }
     }
 

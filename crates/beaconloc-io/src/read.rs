@@ -643,5 +643,5 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
         Some((p, f)) => fingerprints_from(&p, f, &beacons, &mut report)?,
         None => Vec::new(),
     };
-    Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints }, report))
+    Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans: Vec::new() }, report))
 }

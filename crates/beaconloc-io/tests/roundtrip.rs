@@ -81,6 +81,7 @@ fn scenario() -> impl Strategy<Value = Scenario> {
                 .into_iter()
                 .map(|(x_m, y_m, beacon, rssi_dbm)| FingerprintRow { x_m, y_m, beacon, rssi_dbm })
                 .collect(),
+            scans: Vec::new(),
         })
 }
 

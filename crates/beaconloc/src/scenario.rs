@@ -95,6 +95,8 @@ pub struct Scenario {
     pub calibration: Vec<CalibrationSample>,
     /// Fingerprint survey rows.
     pub fingerprints: Vec<FingerprintRow>,
+    /// Laser sweeps (`scans.csv`), sorted by time (empty: none recorded).
+    pub scans: Vec<crate::laser::LaserScan>,
 }
 
 impl Scenario {

@@ -365,6 +365,7 @@ pub fn simulate_with<M: MotionModel, O: Obstacles + ?Sized, R: Rng + ?Sized>(
         truth,
         calibration,
         fingerprints,
+        scans: Vec::new(),
     };
     Ok((scenario, st))
 }
