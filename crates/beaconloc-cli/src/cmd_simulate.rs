@@ -102,6 +102,11 @@ pub fn write(dir: &std::path::Path, s: &Scenario, cfg: &SimConfig, truth: &SimTr
     }
     let simmeta = beaconloc_io::SimMeta::from_sim(cfg, truth, from.preset);
     beaconloc_io::write_sim_meta(dir, &meta, &simmeta)?;
+    if cfg.laser.is_some() {
+        // A laser localizer needs the map a mapping run would have made.
+        let grid = cfg.map_grid()?;
+        beaconloc_io::write_map(dir, "map", &grid).with_context(|| format!("writing the map into {}", dir.display()))?;
+    }
     Ok(())
 }
 

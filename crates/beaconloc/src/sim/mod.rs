@@ -22,6 +22,7 @@
 
 pub mod channel;
 pub mod floorplan;
+pub mod laser;
 pub mod presets;
 pub mod route;
 
@@ -35,8 +36,9 @@ pub use channel::{
     rician_power_gain, ChannelConfig, FadingConfig, RadioConfig, ScanConfig, ScanSchedule, ShadowingConfig, ShadowingField,
     ADV_CHANNELS,
 };
+pub use laser::{floor_plan_grid, LaserConfig, LaserNoise};
 pub use floorplan::{Door, FloorPlan, Material, NoObstacles, Obstacles, Room, Side, Wall};
-pub use presets::{office, preset, thesis_corridor, thesis_lab, twin_rooms, warehouse, PresetInfo, PRESETS};
+pub use presets::{kidnap_twins, office, preset, room_row, thesis_corridor, thesis_lab, twin_rooms, warehouse, PresetInfo, PRESETS, ROW_PITCH_M};
 pub use route::{Kidnap, KidnapEvent, OdometryErrors, Route, RouteConfig};
 
 /// A simulated beacon: what the localizer is told (`beacon`) and the
@@ -96,6 +98,8 @@ pub struct SimConfig {
     /// away, rad; `None` (the default): the direction, of 16, with line of
     /// sight to the most survey distances.
     pub calibration_heading_rad: Option<f64>,
+    /// A laser range finder on the robot (None, the default: no scans).
+    pub laser: Option<LaserConfig>,
 }
 
 impl Default for SimConfig {
@@ -113,6 +117,7 @@ impl Default for SimConfig {
             floor_plan: FloorPlan::default(),
             odometry: OdometryConfig::default(),
             calibration_heading_rad: None,
+            laser: None,
         }
     }
 }
@@ -151,6 +156,9 @@ impl SimConfig {
         }
         if let Some(h) = self.calibration_heading_rad {
             crate::error::finite("calibration_heading_rad", h)?;
+        }
+        if let Some(l) = &self.laser {
+            l.validate()?;
         }
         let far = |p: Point2| p.x.abs() > MAX_COORD_M || p.y.abs() > MAX_COORD_M;
         let too_far = self.beacons.iter().any(|b| far(b.beacon.position))
@@ -204,6 +212,15 @@ impl SimConfig {
             None => 0.0,
         };
         Ok(dur * per_s + survey + grid)
+    }
+
+    /// The occupancy grid of the floor plan over `area` plus a 0.5 m margin,
+    /// at 5 cm with walls 10 cm thick: the `map.yaml` a mapping run would
+    /// give (see [`floor_plan_grid`]).
+    pub fn map_grid(&self) -> Result<crate::grid::OccupancyGrid> {
+        let (lo, hi) = self.area;
+        let m = 0.5;
+        floor_plan_grid(&self.floor_plan, Point2::new(lo.x - m, lo.y - m), Point2::new(hi.x + m, hi.y + m), 0.05, 0.1)
     }
 
     /// The thesis odometry model of `self.odometry.alpha`.
@@ -357,6 +374,12 @@ pub fn simulate_with<M: MotionModel, O: Obstacles + ?Sized, R: Rng + ?Sized>(
 
     let calibration = calibration_survey(cfg, &fields, obstacles, rng);
     let fingerprints = fingerprint_survey(cfg, &fields, obstacles, rng);
+    // Last, so a laser leaves every other series of a seed unchanged. It
+    // sees `cfg.floor_plan` whatever `obstacles` the radio was given.
+    let scans = match &cfg.laser {
+        Some(l) => laser::scans(&cfg.floor_plan, l, &route, rng)?,
+        None => Vec::new(),
+    };
 
     let scenario = Scenario {
         beacons: cfg.beacons.iter().map(|b| b.beacon.clone()).collect(),
@@ -365,7 +388,7 @@ pub fn simulate_with<M: MotionModel, O: Obstacles + ?Sized, R: Rng + ?Sized>(
         truth,
         calibration,
         fingerprints,
-        scans: Vec::new(),
+        scans,
     };
     Ok((scenario, st))
 }
@@ -749,10 +772,48 @@ mod tests {
         }
     }
 
+    /// The point of the laser presets: at the kidnapping the laser sees
+    /// (almost) the same before and after, the map has the rooms free and
+    /// the walls occupied, and the simulated sweeps match the map.
+    #[test]
+    fn laser_twins_look_the_same_to_a_laser() {
+        for name in ["kidnap-twins", "room-row"] {
+            let cfg = preset(name).unwrap();
+            let spec = cfg.laser.unwrap().spec;
+            let k = cfg.route.kidnaps[0];
+            let route = Route::new(&cfg.route).unwrap();
+            let before = route.pose_at(k.t_s - 0.01);
+            let after = route.pose_at(k.t_s);
+            assert!(before.position().distance(&after.position()) > 6.9, "{name}: a real jump");
+            let a = laser::true_ranges(&cfg.floor_plan, &spec, before);
+            let b = laser::true_ranges(&cfg.floor_plan, &spec, after);
+            let same = a.iter().zip(&b).filter(|(x, y)| x == y || (*x - *y).abs() < 1e-6).count();
+            assert!(same as f64 > 0.9 * spec.n_beams as f64, "{name}: {same} of {} beams equal", spec.n_beams);
+            let grid = cfg.map_grid().unwrap();
+            assert!(grid.is_free(Point2::new(3.0, 4.5)) && grid.is_free(Point2::new(1.5, 1.0)));
+            assert_eq!(grid.cell_at(Point2::new(3.0, 7.0)), crate::grid::Cell::Occupied);
+            assert_eq!(grid.cell_at(Point2::new(6.5, 4.0)), crate::grid::Cell::Unknown, "between rooms");
+            // Every noise-free return ends within a cell or so of an occupied cell.
+            let df = grid.distance_field();
+            let lp = spec.laser_pose(before);
+            for (i, r) in a.iter().enumerate().filter(|(_, r)| r.is_finite()) {
+                let th = lp.theta + spec.angle(i);
+                let e = Point2::new(lp.x + r * th.cos(), lp.y + r * th.sin());
+                assert!(df.at(e).unwrap() <= 0.051, "{name}: beam {i} ends {} m from the map", df.at(e).unwrap());
+            }
+        }
+        let (s, _) = {
+            let cfg = preset("kidnap-twins").unwrap();
+            simulate(&cfg, &cfg.odometry_noise().unwrap(), &mut crate::seeded_rng(2)).unwrap()
+        };
+        assert!((s.scans.len() as f64 - s.truth.last().unwrap().t_s * 5.0).abs() <= 1.0);
+        assert!(s.scans.iter().all(|sc| sc.n_returns() > 300));
+    }
+
     #[test]
     fn presets_are_what_they_say() {
         let names: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
-        assert_eq!(names, ["thesis-corridor", "thesis-lab", "office", "warehouse", "twin-rooms"]);
+        assert_eq!(names, ["thesis-corridor", "thesis-lab", "office", "warehouse", "twin-rooms", "kidnap-twins", "room-row"]);
         assert!(matches!(preset("nope"), Err(Error::UnknownChoice { .. })));
         assert_eq!(preset("thesis-lab").unwrap(), thesis_lab());
         let corridor = preset("thesis-corridor").unwrap();
@@ -771,7 +832,11 @@ mod tests {
         assert!(wh.floor_plan.walls.iter().filter(|w| w.attenuation_db == Material::Shelf.attenuation_db()).count() >= 16);
         let twin = preset("twin-rooms").unwrap();
         assert_eq!(twin.route.kidnaps.len(), 1);
-        for cfg in [corridor, lab, office, wh, twin] {
+        let kt = preset("kidnap-twins").unwrap();
+        let row = preset("room-row").unwrap();
+        assert!(kt.laser.is_some() && row.laser.is_some() && twin.laser.is_none());
+        assert_eq!((kt.beacons.len(), row.beacons.len()), (6, 12));
+        for cfg in [corridor, lab, office, wh, twin, kt, row] {
             cfg.validate().unwrap();
             let ids: std::collections::HashSet<_> = cfg.beacons.iter().map(|b| b.beacon.id.clone()).collect();
             assert_eq!(ids.len(), cfg.beacons.len());

@@ -39,9 +39,17 @@ pub const PRESETS: &[PresetInfo] = &[
         name: "twin-rooms",
         summary: "two identical 6 x 5 m rooms joined by a corridor, 3 beacons each; the robot is kidnapped from room 1 to room 2",
     },
+    PresetInfo {
+        name: "kidnap-twins",
+        summary: "two identical furnished 6 x 5 m rooms off a corridor, with a laser (URG-04LX); kidnapped from room 1 to room 2",
+    },
+    PresetInfo {
+        name: "room-row",
+        summary: "four identical furnished rooms along a 27 m corridor, with a laser; kidnapped from room 2 to room 4",
+    },
 ];
 
-const VALID: &str = "thesis-corridor, thesis-lab, office, warehouse, twin-rooms";
+const VALID: &str = "thesis-corridor, thesis-lab, office, warehouse, twin-rooms, kidnap-twins, room-row";
 
 /// The preset called `name`.
 ///
@@ -57,6 +65,8 @@ pub fn preset(name: &str) -> Result<SimConfig> {
         "office" => office(),
         "warehouse" => warehouse(),
         "twin-rooms" => twin_rooms(),
+        "kidnap-twins" => kidnap_twins(),
+        "room-row" => room_row(),
         _ => Err(Error::UnknownChoice { kind: "preset", given: name.to_string(), valid: VALID }),
     }
 }
@@ -135,6 +145,7 @@ pub fn thesis_corridor() -> SimConfig {
         floor_plan: plan,
         odometry: OdometryConfig::default(),
         calibration_heading_rad: Some(0.0),
+        laser: None,
     }
 }
 
@@ -200,6 +211,7 @@ pub fn thesis_lab() -> SimConfig {
         floor_plan: plan,
         odometry: OdometryConfig::default(),
         calibration_heading_rad: None,
+        laser: None,
     }
 }
 
@@ -280,6 +292,7 @@ pub fn office() -> Result<SimConfig> {
         floor_plan: plan,
         odometry: OdometryConfig { errors: OdometryErrors::from_wheel_errors(0.01, 0.02)?, ..OdometryConfig::default() },
         calibration_heading_rad: None,
+        laser: None,
     })
 }
 
@@ -343,6 +356,7 @@ pub fn warehouse() -> Result<SimConfig> {
         floor_plan: plan,
         odometry: OdometryConfig { errors: OdometryErrors::from_wheel_errors(0.005, 0.01)?, ..OdometryConfig::default() },
         calibration_heading_rad: None,
+        laser: None,
     })
 }
 
@@ -394,6 +408,7 @@ pub fn twin_rooms() -> Result<SimConfig> {
         floor_plan: plan,
         odometry: OdometryConfig::default(),
         calibration_heading_rad: None,
+        laser: None,
     };
     // Without the kidnapping the robot would drive from the last point of
     // room 1 to the first of room 2; stop 6 (index 6: the start is stop 0)
@@ -403,5 +418,133 @@ pub fn twin_rooms() -> Result<SimConfig> {
     let t = 0.5 * (t0 + t1);
     let here = plain.pose_at(t);
     cfg.route.kidnaps = vec![Kidnap { t_s: t, to: Pose2::new(here.x + 8.0, here.y, here.theta) }];
+    Ok(cfg)
+}
+
+/// Width of one room of [`room_row`], m (rooms are `ROW_PITCH_M` apart).
+const ROW_ROOM_W: f64 = 6.0;
+/// Distance between the west walls of neighbouring rooms of [`room_row`], m.
+pub const ROW_PITCH_M: f64 = 7.0;
+
+/// Beacon ids and positions.
+type BeaconSpec = Vec<(String, f64, f64)>;
+
+/// Rooms of a row in the laser presets: identical 6 x 5 m brick rooms north
+/// of a 2 m corridor, each entered through a 1 m door at the same place in
+/// its south wall, each furnished the same (a table, a cabinet on the north
+/// wall, a pillar on the west side: they make a pose unique within a room,
+/// not between rooms), each with three beacons at the same relative
+/// places. Returns the plan and the beacon spec.
+fn row_building(n_rooms: usize) -> Result<(FloorPlan, BeaconSpec)> {
+    let p = Point2::new;
+    let len = n_rooms as f64 * ROW_PITCH_M - (ROW_PITCH_M - ROW_ROOM_W);
+    let mut plan = FloorPlan::default();
+    let brick = Material::Brick.attenuation_db();
+    // The corridor: south wall, closed ends, north wall open at the doors.
+    plan.add_wall(super::Wall::of(Material::Brick, p(0.0, 0.0), p(len, 0.0))?);
+    plan.add_wall(super::Wall::of(Material::Brick, p(0.0, 0.0), p(0.0, 2.0))?);
+    plan.add_wall(super::Wall::of(Material::Brick, p(len, 0.0), p(len, 2.0))?);
+    let doors: Vec<(f64, f64)> = (0..n_rooms).map(|k| (k as f64 * ROW_PITCH_M + 1.0, 1.0)).collect();
+    plan.add_wall_with_gaps(p(0.0, 2.0), p(len, 2.0), brick, &doors)?;
+    plan.rooms.push(Room { name: "corridor".into(), lo: p(0.0, 0.0), hi: p(len, 2.0) });
+    let mut spec = Vec::new();
+    for k in 0..n_rooms {
+        let x0 = k as f64 * ROW_PITCH_M;
+        let (lo, hi) = (p(x0, 2.0), p(x0 + ROW_ROOM_W, 7.0));
+        plan.add_wall(super::Wall::of(Material::Brick, p(lo.x, lo.y), p(lo.x, hi.y))?);
+        plan.add_wall(super::Wall::of(Material::Brick, p(hi.x, lo.y), p(hi.x, hi.y))?);
+        plan.add_wall(super::Wall::of(Material::Brick, p(lo.x, hi.y), p(hi.x, hi.y))?);
+        plan.rooms.push(Room { name: format!("room {}", k + 1), lo, hi });
+        for (bx0, by0, bx1, by1, m) in [
+            (3.5, 4.0, 4.3, 4.8, Material::Wood),  // table
+            (0.3, 6.4, 1.5, 6.9, Material::Metal), // cabinet on the north wall
+            (0.3, 3.4, 0.7, 3.8, Material::Concrete), // pillar
+        ] {
+            let (a, b) = (p(x0 + bx0, by0), p(x0 + bx1, by1));
+            for (u, v) in [(p(a.x, a.y), p(b.x, a.y)), (p(b.x, a.y), p(b.x, b.y)), (p(b.x, b.y), p(a.x, b.y)), (p(a.x, b.y), p(a.x, a.y))] {
+                plan.add_wall(super::Wall::of(m, u, v)?);
+            }
+        }
+        for (id, bx, by) in [("A", 0.4, 2.4), ("B", 5.6, 6.6), ("C", 5.6, 2.4)] {
+            spec.push((format!("R{}-{id}", k + 1), x0 + bx, by));
+        }
+    }
+    Ok((plan, spec))
+}
+
+/// The tour of one room of [`row_building`], relative to its west wall.
+const ROW_TOUR: [(f64, f64); 6] = [(2.0, 3.2), (5.0, 3.0), (5.0, 5.8), (2.5, 6.0), (1.5, 4.5), (3.0, 3.5)];
+
+/// A laser preset on [`row_building`]'s rooms: the same radio as
+/// [`twin_rooms`], the thesis robot's URG-04LX at 5 Hz, 5 s stops.
+fn row_config(n_rooms: usize, route_pts: Vec<(f64, f64)>) -> Result<SimConfig> {
+    let (plan, spec) = row_building(n_rooms)?;
+    let spec_ref: Vec<(&str, f64, f64)> = spec.iter().map(|(s, x, y)| (s.as_str(), *x, *y)).collect();
+    let len = n_rooms as f64 * ROW_PITCH_M - (ROW_PITCH_M - ROW_ROOM_W);
+    let p = Point2::new;
+    Ok(SimConfig {
+        beacons: beacons(&spec_ref, 1.0, spread(spec_ref.len(), 601, -59.0, 2.0, 2.0, 0.15)),
+        radio: RadioConfig {
+            sigma_db: 1.5,
+            rx_z_m: 0.3,
+            shadowing: ShadowingConfig { sigma_db: 3.0, decorrelation_m: 2.0, ..ShadowingConfig::default() },
+            fading: FadingConfig { rician_k: Some(4.0), k_distance_exponent: 0.0 },
+            channels: ChannelConfig { offsets_db: [0.0, -1.0, 1.0] },
+            scan: ScanConfig { window_s: 1.0, gap_s: 0.1, gap_jitter_s: 0.1 },
+            ..RadioConfig::default()
+        },
+        route: RouteConfig { start: Pose2::new(3.0, 3.5, 0.0), points: pts(&route_pts), dwell_s: 5.0, ..RouteConfig::default() },
+        calibration_distances_m: vec![0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0],
+        calibration_samples: 20,
+        fingerprint_spacing_m: Some(0.5),
+        fingerprint_samples: 10,
+        area: (p(0.0, 0.0), p(len, 7.0)),
+        floor_plan: plan,
+        odometry: OdometryConfig::default(),
+        calibration_heading_rad: None,
+        laser: Some(super::LaserConfig { rate_hz: 5.0, ..super::LaserConfig::default() }),
+    })
+}
+
+fn tour_of(room: usize) -> impl Iterator<Item = (f64, f64)> {
+    ROW_TOUR.iter().map(move |&(x, y)| (x + room as f64 * ROW_PITCH_M, y))
+}
+
+/// The laser kidnapped-robot preset: two rooms of [`row_building`] (x 0-6
+/// and 7-13) whose laser views are the same: translated copies, doors,
+/// furniture and beacons included. The robot tours room 1, and half-way
+/// through its last stop there is carried to the same spot and heading in
+/// room 2 (no odometry of the jump), then tours room 2. Scans, truth,
+/// odometry and RSSI; `SimConfig::map_grid` is the map.
+pub fn kidnap_twins() -> Result<SimConfig> {
+    let mut route: Vec<(f64, f64)> = tour_of(0).collect();
+    route.extend(tour_of(1));
+    let mut cfg = row_config(2, route)?;
+    let plain = Route::new(&cfg.route)?;
+    let (t0, t1, _) = plain.parked[ROW_TOUR.len()];
+    let t = 0.5 * (t0 + t1);
+    let here = plain.pose_at(t);
+    cfg.route.kidnaps = vec![Kidnap { t_s: t, to: Pose2::new(here.x + ROW_PITCH_M, here.y, here.theta) }];
+    Ok(cfg)
+}
+
+/// Four rooms of [`row_building`] along a 27 m corridor: the robot tours
+/// room 1, drives through the corridor into room 2 and tours it, and is
+/// then carried to the same spot in room 4 and tours that. The
+/// several-similar-rooms case: a laser localizer has four equally good
+/// hypotheses after a kidnapping.
+pub fn room_row() -> Result<SimConfig> {
+    let door = |k: usize, y: f64| (k as f64 * ROW_PITCH_M + 1.5, y);
+    let mut route: Vec<(f64, f64)> = tour_of(0).collect();
+    route.extend([door(0, 2.8), door(0, 1.0), door(1, 1.0), door(1, 2.8)]);
+    route.extend(tour_of(1));
+    let n_before = route.len();
+    route.extend(tour_of(3));
+    let mut cfg = row_config(4, route)?;
+    let plain = Route::new(&cfg.route)?;
+    let (t0, t1, _) = plain.parked[n_before];
+    let t = 0.5 * (t0 + t1);
+    let here = plain.pose_at(t);
+    cfg.route.kidnaps = vec![Kidnap { t_s: t, to: Pose2::new(here.x + 2.0 * ROW_PITCH_M, here.y, here.theta) }];
     Ok(cfg)
 }
