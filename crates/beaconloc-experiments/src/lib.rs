@@ -30,6 +30,7 @@ pub mod distance;
 pub mod filters;
 pub mod localization;
 pub mod plot;
+pub mod recovery;
 pub mod report;
 pub mod setup;
 pub mod stats;
