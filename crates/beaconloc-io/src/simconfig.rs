@@ -55,6 +55,28 @@ struct FileSpec {
     odometry: Option<OdometrySpec>,
     calibration: Option<CalibrationSpec>,
     fingerprints: Option<FingerprintSpec>,
+    laser: Option<LaserSpecFile>,
+}
+
+/// `laser:` — a 2-D laser on the robot (scans.csv and map.yaml). Every key
+/// optional: the URG-04LX at 10 Hz and its noise are the defaults.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LaserSpecFile {
+    enabled: Option<bool>,
+    rate_hz: Option<f64>,
+    angle_min_rad: Option<f64>,
+    angle_increment_rad: Option<f64>,
+    n_beams: Option<usize>,
+    range_min_m: Option<f64>,
+    range_max_m: Option<f64>,
+    /// `[x, y, theta]` of the laser in the robot frame.
+    mount: Option<[f64; 3]>,
+    sigma_m: Option<f64>,
+    sigma_rel: Option<f64>,
+    p_dropout: Option<f64>,
+    p_short: Option<f64>,
+    quantum_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -361,6 +383,29 @@ pub fn parse_sim_config(text: &str, path: &Path) -> Result<SimFile, IoError> {
             if !(h.is_finite() && h > 0.0) {
                 return Err(field("fingerprints.spacing_m", format!("{h}: must be > 0")));
             }
+        }
+    }
+    if let Some(l) = spec.laser {
+        if l.enabled == Some(false) {
+            cfg.laser = None;
+        } else {
+            let mut c = cfg.laser.unwrap_or_default();
+            set(&mut c.rate_hz, l.rate_hz);
+            set(&mut c.spec.angle_min_rad, l.angle_min_rad);
+            set(&mut c.spec.angle_increment_rad, l.angle_increment_rad);
+            set(&mut c.spec.n_beams, l.n_beams);
+            set(&mut c.spec.range_min_m, l.range_min_m);
+            set(&mut c.spec.range_max_m, l.range_max_m);
+            if let Some(m) = l.mount {
+                c.spec.mount = Pose2::new(m[0], m[1], m[2]);
+            }
+            set(&mut c.noise.sigma_m, l.sigma_m);
+            set(&mut c.noise.sigma_rel, l.sigma_rel);
+            set(&mut c.noise.p_dropout, l.p_dropout);
+            set(&mut c.noise.p_short, l.p_short);
+            set(&mut c.noise.quantum_m, l.quantum_m);
+            c.validate().map_err(|e| field("laser", e.to_string()))?;
+            cfg.laser = Some(c);
         }
     }
     if cfg.beacons.is_empty() {
