@@ -258,6 +258,107 @@ impl OccupancyGrid {
         Some((Point2::new(a.x + t0 * dx, a.y + t0 * dy), Point2::new(a.x + t1 * dx, a.y + t1 * dy)))
     }
 
+    /// Distance from `from` along the direction `angle_rad` to the first
+    /// occupied cell, capped at `max_range_m`: the range a perfect laser at
+    /// `from` would measure (`max_range_m` when nothing is hit, "no return").
+    ///
+    /// Requires nothing: a non-finite `from` or angle gives `max_range_m`;
+    /// a NaN or negative `max_range_m` gives 0. The distance is the exact
+    /// one to where the ray enters the occupied cell (0 when `from` is in
+    /// one). Unknown cells and the outside of the grid do not stop the ray,
+    /// as in [`OccupancyGrid::distance_field`] (nav2_amcl's `map_calc_range`
+    /// also stops at unknown cells and at the map edge, and measures between
+    /// cell centres). A ray through the exact corner shared by two cells
+    /// is stopped if either of them is occupied.
+    ///
+    /// Reference: Amanatides and Woo 1987 (the traversal of
+    /// [`OccupancyGrid::visit_segment`], in metres along the ray);
+    /// Probabilistic Robotics section 6.3 (the beam model's expected range
+    /// `z*` by ray casting); nav2_amcl `map_range.c`.
+    pub fn cast_ray(&self, from: Point2, angle_rad: f64, max_range_m: f64) -> f64 {
+        // NaN or negative: no range at all.
+        if max_range_m.is_nan() || max_range_m < 0.0 {
+            return 0.0;
+        }
+        if !(from.is_finite() && angle_rad.is_finite()) {
+            return max_range_m;
+        }
+        let (dy, dx) = angle_rad.sin_cos();
+        let r = self.resolution_m;
+        let (x0, y0) = (self.origin.x, self.origin.y);
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (x1, y1) = (x0 + self.width as f64 * r, y0 + self.height as f64 * r);
+        // Slab clipping of the ray to the grid's rectangle: t in metres.
+        let (mut t0, mut t1) = (0.0f64, max_range_m);
+        for (p, lo, hi, d) in [(from.x, x0, x1, dx), (from.y, y0, y1, dy)] {
+            if d == 0.0 {
+                if p < lo || p >= hi {
+                    return max_range_m;
+                }
+            } else {
+                let (a, b) = ((lo - p) / d, (hi - p) / d);
+                let (a, b) = if a < b { (a, b) } else { (b, a) };
+                t0 = t0.max(a);
+                t1 = t1.min(b);
+            }
+        }
+        if t0 > t1 || t0 >= max_range_m {
+            return max_range_m;
+        }
+        let (px, py) = (from.x + t0 * dx, from.y + t0 * dy);
+        // Clamped: an entry point on the far edge of the rectangle rounds
+        // to the cell just outside.
+        let mut cx = (((px - x0) / r).floor() as i64).clamp(0, w - 1);
+        let mut cy = (((py - y0) / r).floor() as i64).clamp(0, h - 1);
+        let step_x: i64 = if dx > 0.0 { 1 } else { -1 };
+        let step_y: i64 = if dy > 0.0 { 1 } else { -1 };
+        let boundary = |c: i64, step: i64, origin: f64| origin + (c + i64::from(step > 0)) as f64 * r;
+        let (mut t_max_x, t_delta_x) = if dx != 0.0 {
+            ((boundary(cx, step_x, x0) - from.x) / dx, r / dx.abs())
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
+        let (mut t_max_y, t_delta_y) = if dy != 0.0 {
+            ((boundary(cy, step_y, y0) - from.y) / dy, r / dy.abs())
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
+        let occupied = |cx: i64, cy: i64| self.cell(cx, cy) == Some(Cell::Occupied);
+        let mut t_entry = t0;
+        loop {
+            if t_entry >= max_range_m {
+                return max_range_m;
+            }
+            if occupied(cx, cy) {
+                return t_entry.max(0.0);
+            }
+            if t_max_x < t_max_y {
+                t_entry = t_max_x;
+                cx += step_x;
+                t_max_x += t_delta_x;
+            } else if t_max_y < t_max_x {
+                t_entry = t_max_y;
+                cy += step_y;
+                t_max_y += t_delta_y;
+            } else {
+                t_entry = t_max_x;
+                if t_entry >= max_range_m {
+                    return max_range_m;
+                }
+                if occupied(cx + step_x, cy) || occupied(cx, cy + step_y) {
+                    return t_entry.max(0.0);
+                }
+                cx += step_x;
+                cy += step_y;
+                t_max_x += t_delta_x;
+                t_max_y += t_delta_y;
+            }
+            if cx < 0 || cy < 0 || cx >= w || cy >= h {
+                return max_range_m;
+            }
+        }
+    }
+
     /// Indices `(cx, cy)` of the free cells, row by row from the bottom.
     pub fn free_cells(&self) -> Vec<(usize, usize)> {
         (0..self.height)
@@ -501,6 +602,53 @@ mod tests {
         assert!(g.segment_crosses_occupied(Point2::new(-1e12, 1.5), Point2::new(1e12, 1.5)));
         assert!(!g.segment_is_free(Point2::new(0.5, 0.5), Point2::new(1e12, 0.5)));
         assert!(!g.segment_crosses_occupied(Point2::new(5.0, 5.0), Point2::new(9.0, 9.0)));
+    }
+
+    #[test]
+    fn cast_ray_hits_walls_exactly() {
+        // A wall column at x in [2, 2.5) (cells of 0.5 m).
+        let g = grid(&["....#...", "....#...", "....#..."], 0.5);
+        assert!((g.cast_ray(Point2::new(0.3, 0.7), 0.0, 10.0) - 1.7).abs() < 1e-12);
+        // Leaving the grid on the left: no return.
+        assert_eq!(g.cast_ray(Point2::new(0.3, 0.7), std::f64::consts::PI, 10.0), 10.0);
+        // Capped by the maximum range.
+        assert_eq!(g.cast_ray(Point2::new(0.3, 0.7), 0.0, 1.0), 1.0);
+        // Diagonal: enters the wall column at x = 2, so at distance 1.7 / cos(a).
+        let a = 0.3f64;
+        let d = g.cast_ray(Point2::new(0.3, 0.2), a, 10.0);
+        assert!((d - 1.7 / a.cos()).abs() < 1e-9, "{d}");
+        // From behind the wall going left it meets the wall's right face at 2.5.
+        assert!((g.cast_ray(Point2::new(3.9, 1.2), std::f64::consts::PI, 10.0) - 1.4).abs() < 1e-9);
+        // Inside an occupied cell: 0.
+        assert_eq!(g.cast_ray(Point2::new(2.2, 1.2), 1.0, 10.0), 0.0);
+        // Non-finite input, bad range.
+        assert_eq!(g.cast_ray(Point2::new(f64::NAN, 1.2), 1.0, 3.0), 3.0);
+        assert_eq!(g.cast_ray(Point2::new(0.3, 1.2), f64::INFINITY, 3.0), 3.0);
+        assert_eq!(g.cast_ray(Point2::new(0.3, 1.2), 0.0, f64::NAN), 0.0);
+        assert_eq!(g.cast_ray(Point2::new(0.3, 1.2), 0.0, -1.0), 0.0);
+    }
+
+    #[test]
+    fn cast_ray_from_outside_the_grid() {
+        let g = grid(&["....#...", "....#...", "....#..."], 0.5);
+        // From x = -1 towards +x: enters the grid at 0, hits the wall at 2.
+        assert!((g.cast_ray(Point2::new(-1.0, 0.7), 0.0, 10.0) - 3.0).abs() < 1e-12);
+        // From the right, outside: meets the wall's right face at 2.5.
+        assert!((g.cast_ray(Point2::new(6.0, 0.7), std::f64::consts::PI, 10.0) - 3.5).abs() < 1e-12);
+        // Missing the grid entirely.
+        assert_eq!(g.cast_ray(Point2::new(-1.0, 5.0), 0.0, 10.0), 10.0);
+        // Infinite maximum range: a miss is infinite, a hit finite.
+        assert_eq!(g.cast_ray(Point2::new(0.3, 0.7), std::f64::consts::PI, f64::INFINITY), f64::INFINITY);
+        assert!((g.cast_ray(Point2::new(0.3, 0.7), 0.0, f64::INFINITY) - 1.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cast_ray_through_a_corner_between_touching_obstacles() {
+        // Occupied at (1,0) and (0,1); the diagonal from the centre of (0,0)
+        // passes exactly through their shared corner (1, 1).
+        let g = grid(&["#.", ".#"], 1.0);
+        let d = g.cast_ray(Point2::new(0.5, 0.5), std::f64::consts::FRAC_PI_4, 10.0);
+        assert!((d - 0.5 * 2f64.sqrt()).abs() < 1e-9, "{d}");
     }
 
     #[test]

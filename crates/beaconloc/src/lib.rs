@@ -15,6 +15,7 @@
 //! same output on every machine.
 #![deny(missing_docs)]
 
+pub mod amcl;
 pub mod beacon;
 pub mod calibration;
 pub mod error;
