@@ -147,7 +147,7 @@ fn bench_fused(c: &mut Criterion) {
             b.iter(|| {
                 k += 1;
                 let t = k as f64 * 0.2;
-                let x = 5.0 + if k % 2 == 0 { 0.0 } else { 0.3 };
+                let x = 5.0 + if k.is_multiple_of(2) { 0.0 } else { 0.3 };
                 let truth = Pose2::new(x, 6.0, 0.0);
                 for (i, bc) in beacons.iter().enumerate() {
                     let d = bc.position.distance(&truth.position());

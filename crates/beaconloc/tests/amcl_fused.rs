@@ -74,7 +74,7 @@ fn run(mode: FusionMode, amcl: AmclConfig, seed: u64) -> (Vec<(f64, f64)>, u64, 
         }
         odom = integrate_odom(odom, base(t - 0.1), base(t), 0.02, &mut rng);
         loc.push_odom(OdomSample { t_s: t, pose_in_odom: odom });
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             if let Some(e) = loc.push_scan(&scan(&g, spec, x, t, 0.02, &mut rng)) {
                 errs.push((t, Point2::new(e.x_m, e.y_m).distance(&x.position())));
             }

@@ -47,7 +47,7 @@ fn drive(
         odom = integrate_odom(odom, prev, truth, 0.02, &mut rng);
         prev = truth;
         loc.push_odom(OdomSample { t_s: t, pose_in_odom: odom });
-        if k % 2 == 0 && loc.push_scan(&scan(&g, spec, truth, t, 0.02, &mut rng)).is_some() {
+        if k.is_multiple_of(2) && loc.push_scan(&scan(&g, spec, truth, t, 0.02, &mut rng)).is_some() {
             look(&loc, truth);
         }
     }
