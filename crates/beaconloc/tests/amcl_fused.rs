@@ -245,3 +245,29 @@ proptest! {
         prop_assert!((mahalanobis(a, iso, b, iso) - de).abs() <= 2e-3 * (1.0 + de));
     }
 }
+
+/// Laser-only AMCL with augmented MCL (uniform recovery over free space,
+/// nav2's with recovery on) keeps injecting after the kidnapping, but
+/// uniform guesses rarely hit the right pose, and the twin rooms look
+/// alike: 40 s later it is mostly still lost or in the wrong room (when
+/// written: right in 1 of 6 seeds, the twin room in 1, lost in 4), while
+/// the fused localizer is right in all 6.
+#[test]
+fn uniform_recovery_is_slow_or_wrong_ble_recovery_is_not() {
+    let aug = FusedConfig::default().amcl;
+    let (mut laser_right, mut fused_right) = (0, 0);
+    for seed in 1..=6 {
+        let (errs, _, loc) = run(FusionMode::LaserOnly, aug, seed);
+        assert!(loc.stats().injected_particles > 0);
+        if errs.iter().filter(|(t, _)| *t >= 50.0).all(|(_, d)| *d < 0.5) {
+            laser_right += 1;
+        }
+        let (errs, _, _) = run(FusionMode::Fused, aug, seed);
+        if errs.iter().filter(|(t, _)| *t >= 50.0).all(|(_, d)| *d < 0.5) {
+            fused_right += 1;
+        }
+    }
+    eprintln!("right 10 s before the end: laser-only {laser_right} of 6, fused {fused_right} of 6");
+    assert_eq!(fused_right, 6);
+    assert!(laser_right <= 3, "laser-only right in {laser_right} of 6");
+}
