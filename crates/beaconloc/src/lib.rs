@@ -30,6 +30,7 @@ pub mod scenario;
 pub mod locate;
 pub mod online;
 pub mod sim;
+pub mod supervisor;
 pub mod trilat;
 
 pub use beacon::{Beacon, BeaconId};
