@@ -29,6 +29,7 @@ use std::path::{Path, PathBuf};
 pub mod distance;
 pub mod filters;
 pub mod kidnap_trials;
+pub mod kidnapped;
 pub mod localization;
 pub mod plot;
 pub mod recovery;

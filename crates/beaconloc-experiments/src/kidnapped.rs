@@ -1,0 +1,768 @@
+//! Experiment 5.6, the kidnapped robot (planned in the thesis, never run
+//! there): a laser localizer cannot tell twin rooms apart and does not
+//! notice being carried from one to the other; BLE beacons can.
+//!
+//! On [`crate::kidnap_trials`]' runs (the `kidnap-twins` building, many
+//! seeds, the robot carried from room 1 to room 2, to the same spot or
+//! elsewhere) five localizers are scored:
+//!
+//! | key | what |
+//! |---|---|
+//! | `amcl` | laser MCL as nav2_amcl ships it (likelihood field, KLD, no recovery) |
+//! | `amcl-recovery` | the same with augmented MCL (`alpha_slow` 0.001, `alpha_fast` 0.1): uniform injection over free space |
+//! | `ble-pf` | the BLE particle filter alone (RSSI likelihood through the walls, odometry, map) |
+//! | `fused` | [`beaconloc::amcl::FusedLocalizer`]: laser and BLE weigh the same particles, recovery draws from the BLE posterior |
+//! | `amcl+supervisor` | `amcl` watched by [`beaconloc::supervisor::Supervisor`], which sends `/initialpose` at the BLE fix when they disagree |
+//!
+//! Per method: success rate (recovered: error below 0.5 m and staying
+//! there to the end, at least 10 s), time to recover, error after
+//! recovery; re-initializations per hour on normal drives without a
+//! kidnapping (any of them is false); global localization from an unknown
+//! start. Plots of the error over time with the kidnapping marked.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
+use beaconloc::laser::LaserScan;
+use beaconloc::locate::{resolve_models, Calibrate, LocateConfig, Method};
+use beaconloc::online::OnlineLocator;
+use beaconloc::pf::BookOdometry;
+use beaconloc::supervisor::{Supervisor, SupervisorConfig};
+use beaconloc::{OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
+
+use crate::kidnap_trials::{kidnap_trial, normal_drive, Destination, Trial};
+use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
+use crate::recovery::{errors_against, median_with_failures, recovery, Recovery};
+use crate::report::{self, fixed, md_table, num, Csv};
+use crate::{Error, Experiment, Outcome, Result};
+
+/// The localizers compared, in report order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MethodKey {
+    /// Laser MCL, no recovery.
+    Amcl,
+    /// Laser MCL with augmented-MCL recovery.
+    AmclRecovery,
+    /// BLE particle filter alone.
+    BlePf,
+    /// Laser and BLE fused, BLE-posterior recovery.
+    Fused,
+    /// Laser MCL re-initialized by the supervisor.
+    Supervised,
+}
+
+impl MethodKey {
+    /// Every method, in report order.
+    pub const ALL: [MethodKey; 5] = [MethodKey::Amcl, MethodKey::AmclRecovery, MethodKey::BlePf, MethodKey::Fused, MethodKey::Supervised];
+
+    /// Short name for files and tables.
+    pub fn key(self) -> &'static str {
+        match self {
+            MethodKey::Amcl => "amcl",
+            MethodKey::AmclRecovery => "amcl-recovery",
+            MethodKey::BlePf => "ble-pf",
+            MethodKey::Fused => "fused",
+            MethodKey::Supervised => "amcl+supervisor",
+        }
+    }
+
+    /// Name for the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodKey::Amcl => "laser AMCL (nav2 defaults, no recovery)",
+            MethodKey::AmclRecovery => "laser AMCL + augmented MCL",
+            MethodKey::BlePf => "BLE particle filter alone",
+            MethodKey::Fused => "laser + BLE fused",
+            MethodKey::Supervised => "laser AMCL + BLE supervisor",
+        }
+    }
+
+    fn color(self) -> plotters::style::RGBColor {
+        match self {
+            MethodKey::Amcl => colors::GREY,
+            MethodKey::AmclRecovery => colors::ORANGE,
+            MethodKey::BlePf => colors::BLUE,
+            MethodKey::Fused => colors::GREEN,
+            MethodKey::Supervised => colors::PURPLE,
+        }
+    }
+}
+
+/// How the localizer starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// Around the true start pose (0.2 m, 0.1 rad), as after `/initialpose`.
+    Known,
+    /// Nothing known: uniform over free space (global localization).
+    Unknown,
+}
+
+/// One method's run on one trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// The method.
+    pub method: MethodKey,
+    /// Its estimates.
+    pub poses: Vec<PoseEstimate>,
+    /// `(t, error)` of each estimate against the exact truth.
+    pub errors: Vec<(f64, f64)>,
+    /// Times of its re-initializations: the supervisor's `/initialpose`,
+    /// the fused gate's re-seedings, and updates that replaced at least
+    /// [`BIG_INJECTION`] of the particles (events closer than
+    /// [`EVENT_MERGE_S`] are one).
+    pub reinits: Vec<f64>,
+}
+
+/// An update that replaces at least this fraction of the particles counts
+/// as a re-initialization. Augmented MCL's background injections stay near
+/// `alpha_fast` (10 %) per update here (the short-term average restarts
+/// after each), so they are recovery attempts, not re-initializations.
+pub const BIG_INJECTION: f64 = 0.5;
+/// Re-initializations closer than this are one event, s.
+pub const EVENT_MERGE_S: f64 = 5.0;
+/// Error below which a localizer counts as recovered, m.
+pub const RECOVERED_M: f64 = 0.5;
+/// How long it must stay recovered before the data end, s.
+pub const MIN_HOLD_S: f64 = 10.0;
+
+fn push_event(v: &mut Vec<f64>, t: f64) {
+    if v.last().is_none_or(|&l| t - l >= EVENT_MERGE_S) {
+        v.push(t);
+    }
+}
+
+/// One time-ordered input event.
+enum Ev<'a> {
+    Rssi(RssiSample),
+    Odom(OdomSample),
+    Scan(&'a LaserScan),
+}
+
+/// Every sample of `s` in time order; at equal times RSSI, then odometry,
+/// then scans (the order the streaming localizers require).
+fn events(s: &Scenario) -> Vec<Ev<'_>> {
+    let mut v: Vec<(f64, u8, Ev)> = Vec::with_capacity(s.rssi.len() + s.odom.len() + s.scans.len());
+    v.extend(s.rssi.iter().map(|r| (r.t_s, 0, Ev::Rssi(*r))));
+    v.extend(s.odom.iter().map(|o| (o.t_s, 1, Ev::Odom(*o))));
+    v.extend(s.scans.iter().map(|sc| (sc.t_s, 2, Ev::Scan(sc))));
+    v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    v.into_iter().map(|e| e.2).collect()
+}
+
+/// The BLE side's settings: `beaconloc locate`'s defaults with the walls
+/// (the floor plan the map came from) and the map, and `seed`.
+fn ble_config(trial: &Trial, seed: u64) -> Result<LocateConfig> {
+    let mut c = LocateConfig::default();
+    c.pf.walls = Some(Arc::new(trial.cfg.floor_plan.clone()));
+    c.pf.map = Some(Arc::new(trial.map.clone()));
+    c.pf.seed = seed;
+    // Half the CLI's 2000: the walls make the BLE likelihood the cost of
+    // this experiment, and 1000 particles track as well here.
+    c.pf.core.n_particles = 1000;
+    c.validate()?;
+    Ok(c)
+}
+
+/// The path-loss models fitted from the trial's calibration survey.
+fn fitted_models(trial: &Trial) -> Result<Vec<PathLossModel>> {
+    let default = PathLossModel::new(-59.0, 2.0)?;
+    Ok(resolve_models(&trial.scenario, default, Calibrate::PerBeacon).into_iter().map(|r| r.0).collect())
+}
+
+/// nav2_amcl's `diff` motion model with its default alphas (0.2 each).
+fn motion() -> Result<BookOdometry> {
+    Ok(BookOdometry::new([0.2; 4])?)
+}
+
+fn fused_config(trial: &Trial, mode: FusionMode, recovery_on: bool, start: Start, seed: u64) -> FusedConfig {
+    let amcl = if recovery_on { AmclConfig { alpha_slow: 0.001, alpha_fast: 0.1, ..AmclConfig::default() } } else { AmclConfig::default() };
+    let initial_pose = match start {
+        Start::Known => Some((trial.cfg.route.start, 0.2, 0.1)),
+        Start::Unknown => None,
+    };
+    FusedConfig { mode, amcl, initial_pose, seed, ..FusedConfig::default() }
+}
+
+/// Runs `method` on `trial` from `start`, with `seed` for its random
+/// numbers. The supervisor watches the BLE particle filter's fixes: pass
+/// that method's run as `ble_run` to reuse it (it is independent of the
+/// laser), or `None` to compute it.
+pub fn run_method(trial: &Trial, method: MethodKey, start: Start, seed: u64, ble_run: Option<&Run>) -> Result<Run> {
+    let s = &trial.scenario;
+    let models = fitted_models(trial)?;
+    let mut ble = ble_config(trial, seed)?;
+    if start == Start::Known {
+        // The BLE side knows the start as well as the laser side does.
+        ble.pf.initial_pose = Some((trial.cfg.route.start, 0.2, 0.1));
+    }
+    let grid = Arc::new(trial.map.clone());
+    let field = || LikelihoodField::new(&grid, LikelihoodFieldConfig::default());
+    let mut poses = Vec::new();
+    let mut reinits = Vec::new();
+    match method {
+        MethodKey::BlePf => {
+            let mut loc = OnlineLocator::new(&s.beacons, &models, &[], Method::ParticleFilter, &ble, true)?;
+            for e in events(s) {
+                match e {
+                    Ev::Rssi(r) => loc.push_rssi(r, &mut poses),
+                    Ev::Odom(o) => loc.push_odom(o, &mut poses),
+                    Ev::Scan(_) => {}
+                }
+            }
+        }
+        MethodKey::Amcl | MethodKey::AmclRecovery | MethodKey::Fused => {
+            let (mode, rec) = match method {
+                MethodKey::Amcl => (FusionMode::LaserOnly, false),
+                MethodKey::AmclRecovery => (FusionMode::LaserOnly, true),
+                _ => (FusionMode::Fused, true),
+            };
+            let cfg = fused_config(trial, mode, rec, start, seed);
+            let mut loc = FusedLocalizer::new(grid.clone(), field()?, motion()?, &s.beacons, &models, &ble, cfg)?;
+            for e in events(s) {
+                match e {
+                    Ev::Rssi(r) => loc.push_rssi(r),
+                    Ev::Odom(o) => loc.push_odom(o),
+                    Ev::Scan(sc) => {
+                        if let Some(p) = loc.push_scan(sc) {
+                            if let Some(o) = loc.last_outcome() {
+                                if o.reinit || o.injected as f64 >= BIG_INJECTION * o.n_particles as f64 {
+                                    push_event(&mut reinits, o.t_s);
+                                }
+                            }
+                            poses.push(p);
+                        }
+                    }
+                }
+            }
+        }
+        MethodKey::Supervised => {
+            let own;
+            let ble_run = match ble_run {
+                Some(r) => r,
+                None => {
+                    own = run_method(trial, MethodKey::BlePf, start, seed, None)?;
+                    &own
+                }
+            };
+            let cfg = fused_config(trial, FusionMode::LaserOnly, false, start, seed);
+            let mut loc = FusedLocalizer::new(grid.clone(), field()?, motion()?, &s.beacons, &models, &ble, cfg)?;
+            let mut sup = Supervisor::new(SupervisorConfig::default())?;
+            let mut fixes = ble_run.poses.iter().peekable();
+            for e in events(s) {
+                let t = match &e {
+                    Ev::Rssi(r) => r.t_s,
+                    Ev::Odom(o) => o.t_s,
+                    Ev::Scan(sc) => sc.t_s,
+                };
+                // The BLE filter published these before this sample arrived.
+                while let Some(f) = fixes.next_if(|f| f.t_s < t) {
+                    if let Some(r) = sup.push_ble_estimate(f) {
+                        let sxy = r.cov.xx.max(r.cov.yy).sqrt();
+                        loc.set_initial_pose(r.pose, sxy, r.var_theta_rad2.sqrt())?;
+                        push_event(&mut reinits, r.t_s);
+                    }
+                }
+                match e {
+                    Ev::Rssi(_) => {}
+                    Ev::Odom(o) => loc.push_odom(o),
+                    Ev::Scan(sc) => {
+                        if let Some(p) = loc.push_scan(sc) {
+                            sup.push_amcl_estimate(&p);
+                            poses.push(p);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let errors = errors_against(&trial.route, &poses);
+    Ok(Run { method, poses, errors, reinits })
+}
+
+/// One kidnap trial scored for every method.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialResult {
+    /// The simulation seed.
+    pub seed: u64,
+    /// Where the robot was taken.
+    pub destination: Destination,
+    /// When, s.
+    pub t_kidnap_s: f64,
+    /// Each method's run and its recovery, in [`MethodKey::ALL`] order.
+    pub runs: Vec<(Run, Recovery)>,
+}
+
+/// Global localization on one drive, every method from an unknown start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GlobalResult {
+    /// The simulation seed.
+    pub seed: u64,
+    /// Each method's run and its convergence (the "event" is the start).
+    pub runs: Vec<(Run, Recovery)>,
+}
+
+/// False re-initializations of one method over the normal drives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FalseReinits {
+    /// The method.
+    pub method: MethodKey,
+    /// Re-initializations counted.
+    pub count: usize,
+    /// Hours driven.
+    pub hours: f64,
+    /// Mean error over the drives, m.
+    pub mean_error_m: f64,
+}
+
+/// The experiment's numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Kidnapped {
+    /// The first seed.
+    pub seed: u64,
+    /// Kidnap trials, both destinations.
+    pub trials: Vec<TrialResult>,
+    /// Global-localization runs.
+    pub global: Vec<GlobalResult>,
+    /// Re-initializations on normal drives, per method.
+    pub false_reinits: Vec<FalseReinits>,
+}
+
+/// How many seeds of each part the experiment runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizes {
+    /// Kidnap trials per destination.
+    pub kidnap_seeds: u64,
+    /// Global-localization drives.
+    pub global_seeds: u64,
+    /// Normal drives.
+    pub drive_seeds: u64,
+    /// Length of each normal drive, s.
+    pub drive_s: u64,
+}
+
+impl Sizes {
+    /// What `beaconloc experiment kidnapped` runs: 20 kidnap trials per
+    /// destination, 10 global localizations, 10 drives of 6 minutes (one
+    /// hour in all).
+    pub const FULL: Sizes = Sizes { kidnap_seeds: 20, global_seeds: 10, drive_seeds: 10, drive_s: 360 };
+}
+
+/// The methods' seed for trial `seed` (apart from the simulation's).
+fn method_seed(seed: u64) -> u64 {
+    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x5eed
+}
+
+/// Every method on `trial` from `start` (the BLE filter's run shared with
+/// the supervisor).
+fn run_all(trial: &Trial, start: Start, seed: u64) -> Result<Vec<Run>> {
+    let ble = run_method(trial, MethodKey::BlePf, start, seed, None)?;
+    MethodKey::ALL
+        .iter()
+        .map(|&m| if m == MethodKey::BlePf { Ok(ble.clone()) } else { run_method(trial, m, start, seed, Some(&ble)) })
+        .collect()
+}
+
+/// One unit of work of [`compute`].
+#[derive(Debug, Clone, Copy)]
+enum Job {
+    Kidnap(u64, Destination),
+    Global(u64),
+    Drive(u64, u64),
+}
+
+enum JobResult {
+    Kidnap(TrialResult),
+    Global(GlobalResult),
+    Drive(Vec<Run>, f64),
+}
+
+fn run_job(job: Job) -> Result<JobResult> {
+    Ok(match job {
+        Job::Kidnap(ts, dest) => {
+            let trial = kidnap_trial(ts, dest)?;
+            let kid = trial.kidnap.ok_or_else(|| Error::NotEnoughData("the trial has no kidnapping".into()))?;
+            let runs = run_all(&trial, Start::Known, method_seed(ts))?
+                .into_iter()
+                .map(|run| {
+                    let rec = recovery(&run.errors, kid.t_s, RECOVERED_M, MIN_HOLD_S);
+                    (run, rec)
+                })
+                .collect();
+            JobResult::Kidnap(TrialResult { seed: ts, destination: dest, t_kidnap_s: kid.t_s, runs })
+        }
+        Job::Global(ts) => {
+            let trial = normal_drive(ts, 180.0)?;
+            let runs = run_all(&trial, Start::Unknown, method_seed(ts))?
+                .into_iter()
+                .map(|run| {
+                    let rec = recovery(&run.errors, 0.0, RECOVERED_M, MIN_HOLD_S);
+                    (run, rec)
+                })
+                .collect();
+            JobResult::Global(GlobalResult { seed: ts, runs })
+        }
+        Job::Drive(ts, len_s) => {
+            let trial = normal_drive(ts, len_s as f64)?;
+            JobResult::Drive(run_all(&trial, Start::Known, method_seed(ts))?, trial.route.duration_s() / 3600.0)
+        }
+    })
+}
+
+/// Runs `jobs` on up to `threads` threads; results in job order (so the
+/// output does not depend on the thread count).
+fn run_jobs(jobs: &[Job], threads: usize) -> Result<Vec<JobResult>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<JobResult>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|sc| {
+        for _ in 0..threads.clamp(1, jobs.len().max(1)) {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&job) = jobs.get(i) else { break };
+                let r = run_job(job);
+                if let Ok(mut slot) = slots[i].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| match m.into_inner() {
+            Ok(Some(r)) => r,
+            _ => Err(Error::NotEnoughData("a worker thread stopped without a result".into())),
+        })
+        .collect()
+}
+
+/// Runs the experiment from `seed` with `sizes`, on as many threads as the
+/// machine has (the result does not depend on it).
+pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
+    let mut jobs = Vec::new();
+    for dest in [Destination::SameSpot, Destination::Elsewhere] {
+        jobs.extend((0..sizes.kidnap_seeds).map(|k| Job::Kidnap(seed.wrapping_add(k), dest)));
+    }
+    jobs.extend((0..sizes.global_seeds).map(|k| Job::Global(seed.wrapping_add(1000 + k))));
+    jobs.extend((0..sizes.drive_seeds).map(|k| Job::Drive(seed.wrapping_add(2000 + k), sizes.drive_s)));
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let mut trials = Vec::new();
+    let mut global = Vec::new();
+    let mut false_reinits: Vec<FalseReinits> =
+        MethodKey::ALL.iter().map(|&method| FalseReinits { method, count: 0, hours: 0.0, mean_error_m: 0.0 }).collect();
+    let mut err_sums = vec![(0.0, 0usize); MethodKey::ALL.len()];
+    for r in run_jobs(&jobs, threads)? {
+        match r {
+            JobResult::Kidnap(t) => trials.push(t),
+            JobResult::Global(g) => global.push(g),
+            JobResult::Drive(runs, hours) => {
+                for (i, run) in runs.iter().enumerate() {
+                    false_reinits[i].count += run.reinits.len();
+                    false_reinits[i].hours += hours;
+                    err_sums[i].0 += run.errors.iter().map(|e| e.1).sum::<f64>();
+                    err_sums[i].1 += run.errors.len();
+                }
+            }
+        }
+    }
+    for (f, (s, n)) in false_reinits.iter_mut().zip(err_sums) {
+        f.mean_error_m = if n > 0 { s / n as f64 } else { f64::NAN };
+    }
+    Ok(Kidnapped { seed, trials, global, false_reinits })
+}
+
+/// Per method and destination (`None`: both): trials, successes, median
+/// time to recover (failures as infinitely slow), mean error after.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// The method.
+    pub method: MethodKey,
+    /// Trials.
+    pub n: usize,
+    /// Trials that recovered.
+    pub recovered: usize,
+    /// Median time to recover over all trials, s (`None`: half or more failed).
+    pub median_s: Option<f64>,
+    /// Median over the successful trials only, s.
+    pub median_success_s: Option<f64>,
+    /// Mean error after recovery over the successful trials, m.
+    pub error_after_m: Option<f64>,
+}
+
+impl Summary {
+    /// Success rate in [0, 1].
+    pub fn rate(&self) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            self.recovered as f64 / self.n as f64
+        }
+    }
+}
+
+fn summarize<'a>(method: MethodKey, recs: impl Iterator<Item = &'a Recovery>) -> Summary {
+    let recs: Vec<&Recovery> = recs.collect();
+    let times: Vec<Option<f64>> = recs.iter().map(|r| r.time_to_recover_s).collect();
+    let ok: Vec<Option<f64>> = times.iter().copied().filter(|t| t.is_some()).collect();
+    let after: Vec<f64> = recs.iter().filter_map(|r| r.error_after_m).collect();
+    Summary {
+        method,
+        n: recs.len(),
+        recovered: ok.len(),
+        median_s: median_with_failures(&times),
+        median_success_s: median_with_failures(&ok),
+        error_after_m: (!after.is_empty()).then(|| after.iter().sum::<f64>() / after.len() as f64),
+    }
+}
+
+impl Kidnapped {
+    /// Name on the command line.
+    pub const NAME: &'static str = "kidnapped";
+    /// Title.
+    pub const TITLE: &'static str = "5.6 The kidnapped robot: laser AMCL, BLE, fused, and a supervisor";
+
+    /// The kidnap summary of `method` over trials with `dest` (`None`: all).
+    pub fn summary(&self, method: MethodKey, dest: Option<Destination>) -> Summary {
+        let i = MethodKey::ALL.iter().position(|&m| m == method).unwrap_or(0);
+        summarize(method, self.trials.iter().filter(|t| dest.is_none_or(|d| t.destination == d)).map(|t| &t.runs[i].1))
+    }
+
+    /// The global-localization summary of `method`.
+    pub fn global_summary(&self, method: MethodKey) -> Summary {
+        let i = MethodKey::ALL.iter().position(|&m| m == method).unwrap_or(0);
+        summarize(method, self.global.iter().map(|g| &g.runs[i].1))
+    }
+
+    /// False re-initializations per hour of `method`.
+    pub fn false_per_hour(&self, method: MethodKey) -> f64 {
+        self.false_reinits.iter().find(|f| f.method == method).map(|f| if f.hours > 0.0 { f.count as f64 / f.hours } else { 0.0 }).unwrap_or(0.0)
+    }
+}
+
+fn opt(v: Option<f64>, d: usize) -> String {
+    v.map(|x| fixed(x, d)).unwrap_or_else(|| "-".into())
+}
+
+fn error_chart(title: String, runs: &[(Run, Recovery)], t_event: Option<f64>, t_end: f64) -> Chart {
+    let y_max = 8.0;
+    let mut series = Vec::new();
+    for (run, _) in runs {
+        let pts: Vec<(f64, f64)> = run.errors.iter().map(|&(t, e)| (t, e.min(y_max))).collect();
+        series.push(Series::new(run.method.key(), run.method.color(), Style::Line(2), pts));
+    }
+    series.push(Series::new("0.5 m", colors::BLACK, Style::Dashed(1), vec![(0.0, RECOVERED_M), (t_end, RECOVERED_M)]));
+    if let Some(t) = t_event {
+        series.push(Series::new("kidnapping", colors::RED, Style::Dashed(3), vec![(t, 0.0), (t, y_max)]));
+    }
+    Chart {
+        title,
+        x_label: "time [s]".into(),
+        y_label: format!("position error [m] (clipped at {y_max})"),
+        x_range: (0.0, t_end),
+        y_range: (0.0, y_max),
+        series,
+        legend: Legend::UpperLeft,
+    }
+}
+
+/// Writes the report folder: per-trial CSV, error-over-time plots, the
+/// recovery-time CDF, and `report.md`.
+pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
+    report::create_dir(dir)?;
+    let mut files = Vec::new();
+
+    let mut t = Csv::new(&["seed", "destination", "t_kidnap", "method", "recovered", "time_to_recover_s", "error_after_m", "reinits", "estimates"]);
+    for tr in &r.trials {
+        for (run, rec) in &tr.runs {
+            t.row(vec![
+                tr.seed.to_string(),
+                tr.destination.name().into(),
+                num(tr.t_kidnap_s),
+                run.method.key().into(),
+                rec.recovered_at_s.is_some().to_string(),
+                rec.time_to_recover_s.map(num).unwrap_or_default(),
+                rec.error_after_m.map(num).unwrap_or_default(),
+                run.reinits.len().to_string(),
+                run.poses.len().to_string(),
+            ]);
+        }
+    }
+    files.push(t.write(&dir.join("trials.csv"))?);
+    let mut g = Csv::new(&["seed", "method", "converged", "time_to_converge_s", "error_after_m"]);
+    for gr in &r.global {
+        for (run, rec) in &gr.runs {
+            g.row(vec![
+                gr.seed.to_string(),
+                run.method.key().into(),
+                rec.recovered_at_s.is_some().to_string(),
+                rec.time_to_recover_s.map(num).unwrap_or_default(),
+                rec.error_after_m.map(num).unwrap_or_default(),
+            ]);
+        }
+    }
+    files.push(g.write(&dir.join("global.csv"))?);
+    let mut e = Csv::new(&["seed", "destination", "method", "t", "error_m"]);
+    for tr in r.trials.iter().filter(|t| t.seed == r.seed) {
+        for (run, _) in &tr.runs {
+            for &(time, err) in &run.errors {
+                e.row(vec![tr.seed.to_string(), tr.destination.name().into(), run.method.key().into(), num(time), num(err)]);
+            }
+        }
+    }
+    files.push(e.write(&dir.join("errors_first_seed.csv"))?);
+
+    let mut panels = Vec::new();
+    for tr in r.trials.iter().filter(|t| t.seed == r.seed) {
+        let t_end = tr.runs.iter().flat_map(|(run, _)| run.errors.last().map(|e| e.0)).fold(0.0, f64::max);
+        panels.push(error_chart(
+            format!("Kidnapped to the {} in room 2 (seed {})", tr.destination.name(), tr.seed),
+            &tr.runs,
+            Some(tr.t_kidnap_s),
+            t_end,
+        ));
+    }
+    if let Some(gr) = r.global.first() {
+        let t_end = gr.runs.iter().flat_map(|(run, _)| run.errors.last().map(|e| e.0)).fold(0.0, f64::max);
+        panels.push(error_chart(format!("Global localization, unknown start (seed {})", gr.seed), &gr.runs, None, t_end));
+    }
+    files.extend(plot::save(&Figure { width: 1400, height: 500 * panels.len() as u32, cols: 1, panels }, dir, "error_over_time")?);
+
+    let mut cdf_series = Vec::new();
+    let mut max_t: f64 = 10.0;
+    for (i, m) in MethodKey::ALL.into_iter().enumerate() {
+        let mut times: Vec<f64> = r.trials.iter().filter_map(|t| t.runs[i].1.time_to_recover_s).collect();
+        times.sort_by(f64::total_cmp);
+        let n = r.trials.len().max(1) as f64;
+        let mut pts = vec![(0.0, 0.0)];
+        for (k, &tt) in times.iter().enumerate() {
+            pts.push((tt, k as f64 / n));
+            pts.push((tt, (k + 1) as f64 / n));
+            max_t = max_t.max(tt);
+        }
+        cdf_series.push((m, pts));
+    }
+    let series: Vec<Series> = cdf_series
+        .into_iter()
+        .map(|(m, mut pts)| {
+            let last = pts.last().map(|p| p.1).unwrap_or(0.0);
+            pts.push((max_t * 1.05, last));
+            Series::new(m.key(), m.color(), Style::Line(3), pts)
+        })
+        .collect();
+    let cdf = Chart {
+        title: "Recovered within t after the kidnapping (all trials; the rest never recovered)".into(),
+        x_label: "time after the kidnapping [s]".into(),
+        y_label: "fraction of trials".into(),
+        x_range: (0.0, max_t * 1.05),
+        y_range: (0.0, 1.02),
+        series,
+        legend: Legend::LowerRight,
+    };
+    files.extend(plot::save(&Figure::single(cdf, 1200, 700), dir, "recovery_cdf")?);
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# {}\n", Kidnapped::TITLE);
+    let _ = writeln!(
+        md,
+        "Made by `beaconloc experiment kidnapped --seed {}`. The `kidnap-twins` building: two identical furnished 6 x 5 m rooms off a corridor, three beacons per room, the thesis robot's URG-04LX laser (240 degrees, 4 m) at 5 Hz. The robot tours room 1 and is carried into room 2 (no odometry of it), to the same spot and heading or to a random free pose, then tours room 2. Recovered: the error fell below {RECOVERED_M} m and stayed there to the end (at least {MIN_HOLD_S} s). Medians count failures as infinitely slow (`-`: half or more failed).\n",
+        r.seed
+    );
+    let header = ["method", "trials", "recovered", "median time to recover [s]", "median over successes [s]", "error after [m]"];
+    let row = |s: Summary| {
+        vec![
+            s.method.name().to_string(),
+            s.n.to_string(),
+            format!("{} ({:.0} %)", s.recovered, 100.0 * s.rate()),
+            opt(s.median_s, 1),
+            opt(s.median_success_s, 1),
+            opt(s.error_after_m, 3),
+        ]
+    };
+    for (title, dest) in [("All kidnap trials", None), ("Same spot and heading", Some(Destination::SameSpot)), ("Elsewhere in room 2", Some(Destination::Elsewhere))] {
+        let _ = writeln!(md, "## {title}\n");
+        let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.summary(m, dest))).collect();
+        let _ = writeln!(md, "{}", md_table(&header, &rows));
+    }
+    let fused = r.summary(MethodKey::Fused, None);
+    let aug = r.summary(MethodKey::AmclRecovery, None);
+    let speedup = match (fused.median_s, aug.median_s) {
+        (Some(f), Some(a)) if f > 0.0 => format!("{:.1}x", a / f),
+        (Some(_), None) => "unbounded (laser-only augmented MCL recovered in fewer than half the trials)".into(),
+        _ => "-".into(),
+    };
+    let _ = writeln!(md, "Fused vs laser-only augmented MCL, median time to recover: {speedup}.\n");
+    let _ = writeln!(md, "## Global localization from an unknown start\n");
+    let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.global_summary(m))).collect();
+    let _ = writeln!(md, "{}", md_table(&["method", "drives", "converged", "median time [s]", "median over successes [s]", "error after [m]"], &rows));
+    let _ = writeln!(md, "## Re-initializations during normal driving (no kidnapping: every one is false)\n");
+    let rows: Vec<Vec<String>> = r
+        .false_reinits
+        .iter()
+        .map(|f| vec![f.method.name().to_string(), f.count.to_string(), fixed(f.hours, 2), fixed(r.false_per_hour(f.method), 2), fixed(f.mean_error_m, 3)])
+        .collect();
+    let _ = writeln!(md, "{}", md_table(&["method", "re-initializations", "hours driven", "per hour", "mean error [m]"], &rows));
+    let _ = writeln!(md, "{}", report::md_figure("error_over_time", "Error over time for the first seed; the kidnapping is the red dashed line."));
+    let _ = writeln!(md, "{}", report::md_figure("recovery_cdf", "Fraction of trials recovered within a time after the kidnapping."));
+    let md_path = dir.join("report.md");
+    report::write_file(&md_path, md.as_bytes())?;
+    files.push(md_path);
+
+    let headline = vec![
+        ("fused recovered".to_string(), format!("{} of {} trials", fused.recovered, fused.n)),
+        ("median time to recover, fused / laser augmented MCL".to_string(), format!("{} s / {} s ({speedup})", opt(fused.median_s, 1), opt(aug.median_s, 1))),
+        ("false re-initializations per hour, fused".to_string(), fixed(r.false_per_hour(MethodKey::Fused), 2)),
+    ];
+    Ok(Outcome { name: Kidnapped::NAME, title: Kidnapped::TITLE, headline, files })
+}
+
+/// The experiment in the registry.
+pub struct KidnappedExperiment;
+
+impl Experiment for KidnappedExperiment {
+    fn name(&self) -> &'static str {
+        Kidnapped::NAME
+    }
+    fn title(&self) -> &'static str {
+        Kidnapped::TITLE
+    }
+    fn run(&self, seed: u64, out_dir: &Path) -> Result<Outcome> {
+        write(&compute(seed, Sizes::FULL)?, out_dir)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn probe_time() {
+        let trial = kidnap_trial(1, Destination::Elsewhere).unwrap();
+        for m in MethodKey::ALL {
+            let t0 = std::time::Instant::now();
+            let r = run_method(&trial, m, Start::Known, 5, None).unwrap();
+            println!("{:18} {:?} n {} reinits {:?}", m.key(), t0.elapsed(), r.poses.len(), r.reinits);
+        }
+        let t0 = std::time::Instant::now();
+        let _ = kidnap_trial(2, Destination::Elsewhere).unwrap();
+        println!("sim {:?}", t0.elapsed());
+    }
+
+    #[test]
+    fn probe() {
+        let t0 = std::time::Instant::now();
+        let r = compute(1, Sizes { kidnap_seeds: 4, global_seeds: 2, drive_seeds: 2, drive_s: 360 }).unwrap();
+        for m in MethodKey::ALL {
+            let s = r.summary(m, None);
+            let a = r.summary(m, Some(Destination::SameSpot));
+            let b = r.summary(m, Some(Destination::Elsewhere));
+            let g = r.global_summary(m);
+            println!("{:18} all {}/{} med {:?} succ {:?} after {:?} | same {}/{} else {}/{} | global {}/{} {:?} | false/h {:.2} err {:.3}", m.key(), s.recovered, s.n, s.median_s, s.median_success_s, s.error_after_m, a.recovered, a.n, b.recovered, b.n, g.recovered, g.n, g.median_s, r.false_per_hour(m), r.false_reinits.iter().find(|f| f.method == m).unwrap().mean_error_m);
+        }
+        for tr in &r.trials {
+            for (run, rec) in &tr.runs {
+                println!("seed {} {:?} {:18} rec {:?} reinits {:?} n {}", tr.seed, tr.destination, run.method.key(), rec.time_to_recover_s, run.reinits, run.poses.len());
+            }
+        }
+        println!("elapsed {:?}", t0.elapsed());
+    }
+}
