@@ -45,8 +45,37 @@ pub(crate) struct Clusterer {
     bin_weight: Vec<f64>,
     bin_label: Vec<u32>,
     particle_bin: Vec<u32>,
+    parent: Vec<u32>,
+    /// Scratch: the label of each union-find root.
     stack: Vec<u32>,
     cluster_weight: Vec<f64>,
+}
+
+/// The 13 neighbour offsets that are lexicographically positive.
+const FORWARD: [(i64, i64, i64); 13] = [
+    (0, 0, 1),
+    (0, 1, -1),
+    (0, 1, 0),
+    (0, 1, 1),
+    (1, -1, -1),
+    (1, -1, 0),
+    (1, -1, 1),
+    (1, 0, -1),
+    (1, 0, 0),
+    (1, 0, 1),
+    (1, 1, -1),
+    (1, 1, 0),
+    (1, 1, 1),
+];
+
+/// Union-find root of `i`, halving the path on the way.
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let g = parent[parent[i as usize] as usize];
+        parent[i as usize] = g;
+        i = g;
+    }
+    i
 }
 
 impl Clusterer {
@@ -72,41 +101,42 @@ impl Clusterer {
             self.bin_weight[b as usize] += wi;
             self.particle_bin.push(b);
         }
-        // Connected components by depth-first search over touching bins.
+        // Connected components by union-find: each unordered pair of
+        // touching bins is linked once, from the bin it is a
+        // lexicographically positive offset of (13 of the 26 neighbours).
         let nb = self.bin_coords.len();
-        self.bin_label.clear();
-        self.bin_label.resize(nb, u32::MAX);
-        self.cluster_weight.clear();
-        for start in 0..nb {
-            if self.bin_label[start] != u32::MAX {
-                continue;
-            }
-            let label = self.cluster_weight.len() as u32;
-            self.cluster_weight.push(0.0);
-            self.bin_label[start] = label;
-            self.stack.clear();
-            self.stack.push(start as u32);
-            while let Some(b) = self.stack.pop() {
-                self.cluster_weight[label as usize] += self.bin_weight[b as usize];
-                let (x, y, t) = self.bin_coords[b as usize];
-                for dx in -1..=1 {
-                    for dy in -1..=1 {
-                        for dt in -1..=1 {
-                            if dx == 0 && dy == 0 && dt == 0 {
-                                continue;
-                            }
-                            let key = bins.pack((x + dx, y + dy, t + dt));
-                            if let Some(&nbr) = self.bin_of_key.get(&key) {
-                                if self.bin_label[nbr as usize] == u32::MAX {
-                                    self.bin_label[nbr as usize] = label;
-                                    self.stack.push(nbr);
-                                }
-                            }
-                        }
+        self.parent.clear();
+        self.parent.extend(0..nb as u32);
+        for b in 0..nb {
+            let (x, y, t) = self.bin_coords[b];
+            for &(dx, dy, dt) in &FORWARD {
+                if let Some(&nbr) = self.bin_of_key.get(&bins.pack((x + dx, y + dy, t + dt))) {
+                    let (ra, rb) = (find(&mut self.parent, b as u32), find(&mut self.parent, nbr));
+                    if ra != rb {
+                        // Smaller index as root: deterministic labels.
+                        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+                        self.parent[hi as usize] = lo;
                     }
                 }
             }
         }
+        self.bin_label.clear();
+        self.bin_label.resize(nb, u32::MAX);
+        self.cluster_weight.clear();
+        let mut root_label = std::mem::take(&mut self.stack);
+        root_label.clear();
+        root_label.resize(nb, u32::MAX);
+        for b in 0..nb {
+            let r = find(&mut self.parent, b as u32) as usize;
+            if root_label[r] == u32::MAX {
+                root_label[r] = self.cluster_weight.len() as u32;
+                self.cluster_weight.push(0.0);
+            }
+            let label = root_label[r];
+            self.bin_label[b] = label;
+            self.cluster_weight[label as usize] += self.bin_weight[b];
+        }
+        self.stack = root_label;
         let (best, best_w) = self
             .cluster_weight
             .iter()
@@ -147,5 +177,51 @@ impl Clusterer {
             n_clusters: self.cluster_weight.len(),
             cluster_particles: count,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set(pts: &[(f64, f64, f64)]) -> (Particles, Vec<f64>) {
+        let mut p = Particles::with_len(pts.len());
+        for (i, &(x, y, t)) in pts.iter().enumerate() {
+            p.x[i] = x;
+            p.y[i] = y;
+            p.theta[i] = t;
+        }
+        let w = vec![1.0 / pts.len() as f64; pts.len()];
+        (p, w)
+    }
+
+    #[test]
+    fn the_heavier_of_two_clouds_wins() {
+        let bins = Binning::new(0.5, 10f64.to_radians());
+        // 3 particles near (1, 1), 2 near (5, 1): two clusters.
+        let (p, w) = set(&[(1.0, 1.0, 0.1), (1.2, 1.1, 0.1), (1.4, 0.9, 0.12), (5.0, 1.0, 0.0), (5.1, 1.0, 0.0)]);
+        let mut c = Clusterer::default();
+        let e = c.estimate(&p, &w, &bins);
+        assert_eq!(e.n_clusters, 2);
+        assert_eq!(e.cluster_particles, 3);
+        assert!((e.cluster_weight - 0.6).abs() < 1e-12);
+        assert!((e.pose.x - 1.2).abs() < 1e-12 && (e.pose.y - 1.0).abs() < 1e-12);
+        // Weights decide, not counts.
+        let w2 = [0.1, 0.1, 0.1, 0.35, 0.35];
+        let e = c.estimate(&p, &w2, &bins);
+        assert!((e.pose.x - 5.05).abs() < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn a_chain_of_touching_bins_is_one_cluster_across_the_heading_wrap() {
+        let bins = Binning::new(0.5, 10f64.to_radians());
+        // x steps of 0.4 m (neighbouring bins), headings on both sides of pi.
+        let pi = std::f64::consts::PI;
+        let (p, w) = set(&[(0.1, 0.1, pi - 0.01), (0.5, 0.1, -pi + 0.01), (0.9, 0.3, pi - 0.02), (1.3, 0.6, -pi + 0.02)]);
+        let e = Clusterer::default().estimate(&p, &w, &bins);
+        assert_eq!(e.n_clusters, 1, "{e:?}");
+        assert!((e.pose.theta.abs() - pi).abs() < 0.02, "{e:?}");
+        assert!(e.var_theta < 1e-3);
+        assert_eq!(Clusterer::default().estimate(&Particles::with_len(0), &[], &bins), AmclEstimate::default());
     }
 }
