@@ -117,6 +117,17 @@ pub trait LaserModel {
     }
 }
 
+/// A boxed model (e.g. `Box<dyn LaserModel>`, to choose the model at run
+/// time) is a model.
+impl<T: LaserModel + ?Sized> LaserModel for Box<T> {
+    fn log_likelihood(&self, pose: Pose2, scan: &LaserScan) -> f64 {
+        (**self).log_likelihood(pose, scan)
+    }
+    fn weigh(&self, p: &mut Particles, scan: &LaserScan) {
+        (**self).weigh(p, scan)
+    }
+}
+
 /// Index of the `j`-th of `m` beams spread evenly over `n` (both ends
 /// included). nav2_amcl steps by `(n - 1) / (m - 1)` rounded down, which can
 /// use more than `m` beams (62 of 682 for 60) and misses the last ones.

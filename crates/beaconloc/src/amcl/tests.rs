@@ -201,7 +201,8 @@ fn the_true_pose_scores_best() {
     let scan = LaserScan::new(0.0, spec, ranges).unwrap();
     let lf = LikelihoodField::new(&g, LikelihoodFieldConfig::default()).unwrap();
     let bm = BeamModel::new(g.clone(), BeamModelConfig::default()).unwrap();
-    for m in [&lf as &dyn LaserModel, &bm as &dyn LaserModel] {
+    let boxed: Box<dyn LaserModel> = Box::new(lf.clone());
+    for m in [&lf as &dyn LaserModel, &bm as &dyn LaserModel, &boxed as &dyn LaserModel] {
         let best = m.log_likelihood(truth, &scan);
         for off in [Pose2::new(1.8, 1.2, 0.4), Pose2::new(1.5, 1.5, 0.4), Pose2::new(1.5, 1.2, 0.7)] {
             assert!(best > m.log_likelihood(off, &scan), "{off:?}");
