@@ -127,7 +127,7 @@ fn inverse_normal_cdf(p: f64) -> f64 {
 /// Requires positive bin sizes (checked by the owners). Non-finite poses
 /// land in some bin (saturating casts) rather than panicking.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Binning {
+pub(crate) struct Binning {
     inv_xy: f64,
     inv_theta: f64,
     /// Heading bins around the circle.
