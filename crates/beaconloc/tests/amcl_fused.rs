@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 use amcl_fixtures::*;
-use beaconloc::amcl::{mahalanobis, AmclConfig, DisagreementGate, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
+use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
 use beaconloc::laser::{LaserScan, LaserSpec};
 use beaconloc::locate::LocateConfig;
 use beaconloc::pf::BookOdometry;
@@ -201,49 +201,6 @@ fn invalid_fused_configs_are_errors() {
     // Fused needs beacons and one model each.
     assert!(mk(FusedConfig::default(), &[], &[]));
     assert!(mk(FusedConfig::default(), &bs, &models[..2]));
-}
-
-#[test]
-fn gate_holds_cools_down_and_ignores_bad_input() {
-    let mut g = DisagreementGate::new(3.0, 2.0, 5.0).unwrap();
-    assert!(!g.step(0.0, 4.0));
-    assert!(!g.step(1.0, f64::NAN)); // no information ends the disagreement
-    assert!(!g.step(2.0, 4.0));
-    assert_eq!(g.disagreeing_since(), Some(2.0));
-    assert!(!g.step(1.5, 4.0)); // backwards: ignored
-    assert!(!g.step(f64::INFINITY, 4.0));
-    assert!(!g.step(3.9, 4.0));
-    assert!(g.step(4.0, 4.0));
-    assert_eq!(g.fired(), 1);
-    // Held again 2 s, but the cooldown runs to t = 9.
-    assert!(!g.step(6.5, 4.0));
-    assert!(!g.step(8.9, 4.0));
-    assert!(g.step(9.0, 4.0));
-    assert!(!g.step(9.5, 3.0)); // at the threshold: agreement
-    assert!(DisagreementGate::new(0.0, 1.0, 1.0).is_err());
-    assert!(DisagreementGate::new(3.0, f64::NAN, 1.0).is_err());
-}
-
-proptest! {
-    #[test]
-    fn mahalanobis_is_symmetric_and_scales(
-        ax in -10.0f64..10.0, ay in -10.0f64..10.0, bx in -10.0f64..10.0, by in -10.0f64..10.0,
-        sx in 0.2f64..3.0, sy in 0.2f64..3.0, rho in -0.9f64..0.9, k in 0.2f64..5.0,
-    ) {
-        let c = Cov2 { xx: sx * sx, yy: sy * sy, xy: rho * sx * sy };
-        let (a, b) = (Point2::new(ax, ay), Point2::new(bx, by));
-        let d = mahalanobis(a, c, b, c);
-        prop_assert!(d >= 0.0 && d.is_finite());
-        prop_assert!((d - mahalanobis(b, c, a, c)).abs() <= 1e-9 * (1.0 + d));
-        // Covariances times k^2: distance divided by k (up to the floor).
-        let ck = Cov2 { xx: c.xx * k * k, yy: c.yy * k * k, xy: c.xy * k * k };
-        let dk = mahalanobis(a, ck, b, ck);
-        prop_assert!((dk * k - d).abs() <= 2e-3 * (1.0 + d), "{} vs {}", dk * k, d);
-        // Isotropic: the Euclidean distance over the combined std.
-        let iso = Cov2 { xx: sx * sx, yy: sx * sx, xy: 0.0 };
-        let de = a.distance(&b) / (2.0f64.sqrt() * sx);
-        prop_assert!((mahalanobis(a, iso, b, iso) - de).abs() <= 2e-3 * (1.0 + de));
-    }
 }
 
 /// Laser-only AMCL with augmented MCL (uniform recovery over free space,

@@ -43,7 +43,7 @@ use std::sync::Arc;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::filter::{Amcl, AmclConfig};
-use super::gate::{mahalanobis, DisagreementGate};
+use crate::supervisor::{mahalanobis, DisagreementGate};
 use super::{AmclEstimate, LaserModel};
 use crate::error::{non_negative, Error, Result};
 use crate::grid::OccupancyGrid;
@@ -86,6 +86,9 @@ pub struct FusedConfig {
     pub gate_hold_s: f64,
     /// Least time between two re-seedings, s.
     pub gate_cooldown_s: f64,
+    /// Added to the BLE covariance's diagonal, squared, for the gate, m
+    /// (as [`crate::supervisor::SupervisorConfig::ble_sigma_floor_m`]).
+    pub ble_sigma_floor_m: f64,
     /// Fraction of AMCL's particles (the lightest) replaced from the BLE
     /// posterior when the gate fires.
     pub reinit_fraction: f64,
@@ -106,7 +109,7 @@ pub struct FusedConfig {
 
 impl Default for FusedConfig {
     /// Fused; nav2_amcl's defaults with recovery on (alpha_slow 0.001,
-    /// alpha_fast 0.1); gate 3.72 held 3 s, cooldown 10 s; half the
+    /// alpha_fast 0.1); gate 3.72 held 3 s, cooldown 10 s, a 1 m BLE sigma floor; half the
     /// particles re-seeded; 0.1 m jitter; BLE headings used below 20
     /// degrees of spread; global localization; seed 1.
     fn default() -> Self {
@@ -116,6 +119,7 @@ impl Default for FusedConfig {
             gate_threshold: 3.72,
             gate_hold_s: 3.0,
             gate_cooldown_s: 10.0,
+            ble_sigma_floor_m: 1.0,
             reinit_fraction: 0.5,
             weigh_ble: true,
             inject_jitter_xy_m: 0.1,
@@ -136,6 +140,7 @@ impl FusedConfig {
             return Err(Error::InvalidParameter { name: "reinit_fraction", value: f.to_string(), why: "must be <= 1" });
         }
         non_negative("inject_jitter_xy_m", self.inject_jitter_xy_m)?;
+        non_negative("ble_sigma_floor_m", self.ble_sigma_floor_m)?;
         non_negative("ble_heading_max_std_rad", self.ble_heading_max_std_rad)?;
         if let Some((p, sxy, st)) = self.initial_pose {
             crate::pf::GaussianAround::new(p, sxy, st)?;
@@ -493,7 +498,11 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                     &mut self.rng,
                 );
                 let e = self.amcl.estimate();
-                let d = mahalanobis(e.pose.position(), e.covariance, fix.pose.position(), fix.covariance);
+                // The BLE cloud is tighter than its error: the floor keeps
+                // ordinary BLE error from looking like a kidnapping.
+                let floor = self.cfg.ble_sigma_floor_m * self.cfg.ble_sigma_floor_m;
+                let ble_cov = crate::Cov2 { xx: fix.covariance.xx + floor, yy: fix.covariance.yy + floor, xy: fix.covariance.xy };
+                let d = mahalanobis(e.pose.position(), e.covariance, fix.pose.position(), ble_cov).unwrap_or(f64::NAN);
                 let fire = self.gate.step(t, d);
                 if fire {
                     let m = self.amcl.replace_lightest(self.cfg.reinit_fraction, &src, &mut self.rng);

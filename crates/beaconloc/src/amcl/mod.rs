@@ -12,8 +12,8 @@
 //!   augmented MCL (`alpha_slow` / `alpha_fast`), `resample_interval`,
 //!   global localization over free space, `/initialpose`, and the weighted
 //!   mean of the heaviest cluster as the pose ([`cluster`]).
-//! - [`DisagreementGate`]: "laser and BLE have disagreed for long enough",
-//!   shared with an AMCL supervisor.
+//! - [`DisagreementGate`] (from [`crate::supervisor`]): "laser and BLE have disagreed for long enough",
+//!   shared with the AMCL supervisor.
 //! - [`FusedLocalizer`]: the streaming engine: laser scans, odometry and
 //!   RSSI in; AMCL weighs laser and BLE, and keeps a BLE-only particle
 //!   filter whose posterior supplies the particles injected when the laser
@@ -58,7 +58,6 @@ pub mod beam;
 pub mod cluster;
 pub mod filter;
 pub mod fused;
-pub mod gate;
 pub mod kld;
 pub mod likelihood_field;
 
@@ -66,7 +65,7 @@ pub use beam::{BeamModel, BeamModelConfig};
 pub use cluster::AmclEstimate;
 pub use filter::{Amcl, AmclConfig, AmclStats, AmclUpdate};
 pub use fused::{BlePosterior, FusedConfig, FusedLocalizer, FusedOutcome, FusedStats, FusionMode};
-pub use gate::{mahalanobis, DisagreementGate};
+pub use crate::supervisor::{mahalanobis, DisagreementGate};
 pub use kld::{kld_bound, normal_upper_quantile};
 pub use likelihood_field::{LikelihoodField, LikelihoodFieldConfig};
 
