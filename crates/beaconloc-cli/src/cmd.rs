@@ -34,6 +34,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Scan(a) => crate::cmd_scan::run(a),
         Command::Record(a) => crate::cmd_record::run(a),
         Command::Run(a) => crate::cmd_run::run(*a),
+        Command::Supervise(a) => crate::cmd_supervise::run(*a),
     }
 }
 

@@ -66,6 +66,9 @@ pub enum Command {
     /// Localize live from BLE (--live) or replay a scenario (--replay)
     /// through the same streaming pipeline; poses as JSON lines and poses.csv.
     Run(Box<crate::cmd_run::RunArgs>),
+    /// Watch a laser localizer's poses (amcl_pose) against the BLE fixes and
+    /// write the /initialpose re-initializations a disagreement calls for.
+    Supervise(Box<crate::cmd_supervise::SuperviseArgs>),
 }
 
 #[derive(Debug, Args)]

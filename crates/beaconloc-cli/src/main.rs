@@ -18,6 +18,7 @@ mod cmd_view;
 mod cmd_record;
 mod cmd_run;
 mod cmd_scan;
+mod cmd_supervise;
 mod live;
 mod progress;
 mod table;

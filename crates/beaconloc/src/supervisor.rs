@@ -224,8 +224,11 @@ pub struct SupervisorConfig {
     /// moves.
     pub max_age_s: f64,
     /// Added to the BLE covariance's diagonal, squared, for the gate and
-    /// the re-initialization, m: a floor for a particle cloud that is
-    /// tighter than the BLE error really is. Default 0.
+    /// the re-initialization, m. Default 1: an RSSI particle filter's cloud
+    /// is tighter than its error (on the simulated twin rooms, `locate
+    /// --method pf --walls`, its spread was 0.05-0.3 m at errors near 1 m),
+    /// and without a floor every such moment looks like a kidnapping (see
+    /// README "AMCL supervisor" for the measurements behind the value).
     pub ble_sigma_floor_m: f64,
     /// Yaw variance of a re-initialization that keeps AMCL's heading,
     /// rad^2. Default pi^2/3 (a uniform heading's variance).
@@ -244,7 +247,7 @@ impl Default for SupervisorConfig {
             cooldown_s: 10.0,
             max_ble_sigma_m: 2.0,
             max_age_s: 1.0,
-            ble_sigma_floor_m: 0.0,
+            ble_sigma_floor_m: 1.0,
             yaw_variance_rad2: PI * PI / 3.0,
             ble_heading_max_var_rad2: 0.09,
         }
@@ -300,6 +303,10 @@ pub struct Reinit {
     pub distance: f64,
     /// How long they had disagreed, s.
     pub disagreed_s: f64,
+    /// The laser position it was compared with (the belief being replaced).
+    pub amcl_position: Point2,
+    /// That laser pose's time, s.
+    pub amcl_t_s: f64,
 }
 
 impl Reinit {
@@ -558,6 +565,8 @@ impl Supervisor {
             heading_source,
             distance,
             disagreed_s: t_gate - since,
+            amcl_position: amcl.position,
+            amcl_t_s: amcl.t_s,
         })
     }
 }
@@ -570,8 +579,9 @@ mod tests {
     const TIGHT: Cov2 = Cov2 { xx: 0.01, yy: 0.01, xy: 0.0 };
     const BLE: Cov2 = Cov2 { xx: 0.25, yy: 0.25, xy: 0.0 };
 
+    /// Without the BLE sigma floor, so the distances are the plain formula's.
     fn sup() -> Supervisor {
-        Supervisor::new(SupervisorConfig::default()).unwrap()
+        Supervisor::new(SupervisorConfig { ble_sigma_floor_m: 0.0, ..Default::default() }).unwrap()
     }
 
     /// One pair a second at t = 0..n; AMCL at `amcl(t)`, BLE at (2, 2).
@@ -609,6 +619,7 @@ mod tests {
         assert_eq!(first.var_theta_rad2, PI * PI / 3.0);
         assert_eq!(first.cov, BLE);
         assert_eq!(first.disagreed_s, 3.0);
+        assert_eq!((first.amcl_position, first.amcl_t_s), (Point2::new(10.0, 2.0), 3.0));
         assert!((first.distance - 8.0 / 0.26f64.sqrt()).abs() < 1e-9);
         assert_eq!(s.stats().reinits, 3);
         assert_eq!(s.stats().episodes, 3);
@@ -642,6 +653,18 @@ mod tests {
         let r = drive(&mut s, (0..200).map(|k| k as f64 * 0.5), |t| if t % 3.5 < 2.75 { Pose2::new(10.0, 2.0, 0.0) } else { Pose2::new(2.0, 2.0, 0.0) });
         assert!(r.is_empty());
         assert!(s.stats().episodes > 20, "{:?}", s.stats());
+    }
+
+    #[test]
+    fn supervisor_sigma_floor_widens_the_ble_covariance() {
+        let mut s = Supervisor::new(SupervisorConfig::default()).unwrap();
+        // 2 m apart: outside the gate with the raw covariances (3.9), inside with the 1 m floor (1.77).
+        let r = drive(&mut s, (0..20).map(|k| k as f64), |_| Pose2::new(4.0, 2.0, 0.0));
+        assert!(r.is_empty());
+        assert!((s.last_distance().unwrap() - 2.0 / 1.26f64.sqrt()).abs() < 1e-12);
+        let mut s = sup();
+        let r = drive(&mut s, (0..20).map(|k| k as f64), |_| Pose2::new(4.0, 2.0, 0.0));
+        assert_eq!(r.len(), 2);
     }
 
     #[test]
@@ -786,7 +809,7 @@ mod tests {
             ca in cov_strategy(), cb in cov_strategy(),
         ) {
             // Swapping which stream is AMCL and which is BLE gives the same firings.
-            let cfg = SupervisorConfig { max_ble_sigma_m: 10.0, hold_s: 1.5, cooldown_s: 4.0, ..Default::default() };
+            let cfg = SupervisorConfig { max_ble_sigma_m: 10.0, hold_s: 1.5, cooldown_s: 4.0, ble_sigma_floor_m: 0.0, ..Default::default() };
             let (mut s1, mut s2) = (Supervisor::new(cfg.clone()).unwrap(), Supervisor::new(cfg).unwrap());
             let mut t = 0.0;
             let (mut f1, mut f2) = (Vec::new(), Vec::new());
