@@ -14,7 +14,9 @@
 //! - Rows for beacons that are not in `beacons.csv` (in `rssi.csv`,
 //!   `calibration.csv`, `fingerprints.csv`) are skipped and counted per file
 //!   and per id in [`LoadReport::unknown_beacon_rows`].
-//! - Time order: in `rssi.csv`, `odom.csv` and `truth.csv`, out-of-order
+//! - Laser sweeps (`scans.csv`, an addition to the format): one row per
+//!   sweep, the ranges space-separated in one field; see [`read_scans`].
+//! - Time order: in `rssi.csv`, `odom.csv`, `truth.csv` and `scans.csv`, out-of-order
 //!   rows are accepted, sorted stably by time, and counted (a row is out of
 //!   order when its `t` is earlier than that of some row above it) in
 //!   [`LoadReport::out_of_order_rows`]. Negative times are fine.
@@ -38,17 +40,19 @@ mod map;
 mod meta;
 mod read;
 mod report;
+mod scans;
 mod simconfig;
 mod simmeta;
 mod write;
 
 pub use error::IoError;
-pub use map::{read_danis_occ, read_map, write_map, MAP_FILE};
+pub use map::{read_danis_occ, read_map, read_scenario_map, write_map, MAP_FILE};
 pub use meta::{read_meta, write_meta, ScenarioMeta, META_FILE};
 pub use read::{
     read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_truth,
 };
 pub use report::LoadReport;
+pub use scans::{read_scans, write_scans, SCANS_FILE};
 pub use simconfig::{parse_sim_config, read_sim_config, SimFile};
 pub use simmeta::{read_sim_meta, write_sim_meta, BeaconTruthMeta, KidnapMeta, RoomMeta, SimMeta};
 pub use write::{format_f64, write_beacons, write_poses, write_scenario};

@@ -159,6 +159,30 @@ pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
     OccupancyGrid::new(y.resolution, Point2::new(ox, oy), w, h, cells).map_err(|e| yaml_err(yaml_path, e.to_string()))
 }
 
+/// The occupancy grid of a scenario folder: `dir/map.yaml` (and the image
+/// it names) read with [`read_map`], or `None` when the folder has no
+/// `map.yaml`.
+///
+/// Requires nothing; a `map.yaml` that is present but invalid (or names a
+/// missing image) is an error naming the file, never a silent `None`.
+///
+/// Reference: ROS `map_server` YAML format; dataset-format.md (`map.yaml`).
+///
+/// ```no_run
+/// if let Some(grid) = beaconloc_io::read_scenario_map("scenarios/s1".as_ref())? {
+///     eprintln!("{} x {} cells", grid.width(), grid.height());
+/// }
+/// # Ok::<(), beaconloc_io::IoError>(())
+/// ```
+pub fn read_scenario_map(dir: &Path) -> Result<Option<OccupancyGrid>> {
+    let yaml = dir.join(MAP_FILE);
+    match fs::metadata(&yaml) {
+        Ok(_) => read_map(&yaml).map(Some),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(IoError::Io { path: yaml, source: e }),
+    }
+}
+
 /// Writes `grid` as a ROS map: `dir/<stem>.pgm` (binary PGM: 254 free, 0
 /// occupied, 205 unknown, as map_saver writes) and `dir/<stem>.yaml`
 /// (`free_thresh` 0.196, `occupied_thresh` 0.65, trinary), which

@@ -35,7 +35,7 @@ fn io_error(path: &Path, source: std::io::Error) -> IoError {
     IoError::Io { path: path.to_path_buf(), source }
 }
 
-fn open_required(path: &Path, needed_for: &str) -> Result<File> {
+pub(crate) fn open_required(path: &Path, needed_for: &str) -> Result<File> {
     match File::open(path) {
         Ok(f) => Ok(f),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -55,14 +55,14 @@ fn open_optional(path: &Path) -> Result<Option<File>> {
 
 /// A column found in the header.
 #[derive(Clone, Copy)]
-struct Col {
-    name: &'static str,
-    idx: usize,
+pub(crate) struct Col {
+    pub(crate) name: &'static str,
+    pub(crate) idx: usize,
 }
 
 /// A CSV file being read: header map, and which columns were used so the
 /// rest can be reported as ignored.
-struct Table<R: Read> {
+pub(crate) struct Table<R: Read> {
     path: PathBuf,
     reader: csv::Reader<R>,
     names: Vec<String>,
@@ -71,7 +71,7 @@ struct Table<R: Read> {
 }
 
 impl<R: Read> Table<R> {
-    fn new(path: &Path, input: R) -> Result<Self> {
+    pub(crate) fn new(path: &Path, input: R) -> Result<Self> {
         let mut reader = ReaderBuilder::new().trim(Trim::All).flexible(false).from_reader(input);
         let header = reader.headers().map_err(|e| csv_error(path, &[], e))?.clone();
         let mut names: Vec<String> = header.iter().map(str::to_string).collect();
@@ -94,13 +94,23 @@ impl<R: Read> Table<R> {
         Ok(Table { path: path.to_path_buf(), reader, names, used, record: StringRecord::new() })
     }
 
-    fn optional(&mut self, name: &'static str) -> Option<Col> {
+    /// The file being read.
+    pub(crate) fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Whether the header has `name`, without marking it used.
+    pub(crate) fn has_column(&self, name: &str) -> bool {
+        self.names.iter().any(|n| n == name)
+    }
+
+    pub(crate) fn optional(&mut self, name: &'static str) -> Option<Col> {
         let idx = self.names.iter().position(|n| n == name)?;
         self.used[idx] = true;
         Some(Col { name, idx })
     }
 
-    fn required(&mut self, name: &'static str) -> Result<Col> {
+    pub(crate) fn required(&mut self, name: &'static str) -> Result<Col> {
         self.optional(name).ok_or_else(|| IoError::MissingColumn {
             path: self.path.clone(),
             column: name.to_string(),
@@ -109,7 +119,7 @@ impl<R: Read> Table<R> {
     }
 
     /// Records the columns no reader asked for in `report`.
-    fn report_unused(&self, report: &mut LoadReport) {
+    pub(crate) fn report_unused(&self, report: &mut LoadReport) {
         let unused: Vec<String> = self
             .names
             .iter()
@@ -121,7 +131,7 @@ impl<R: Read> Table<R> {
     }
 
     /// The next data row, or `None` at the end of the file.
-    fn next_row(&mut self) -> Result<Option<Row<'_>>> {
+    pub(crate) fn next_row(&mut self) -> Result<Option<Row<'_>>> {
         match self.reader.read_record(&mut self.record) {
             Ok(false) => Ok(None),
             Ok(true) => {
@@ -163,18 +173,18 @@ fn csv_error(path: &Path, names: &[String], e: csv::Error) -> IoError {
 }
 
 /// One data row with its line number, for errors that name both.
-struct Row<'a> {
-    path: &'a Path,
-    line: u64,
+pub(crate) struct Row<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) line: u64,
     rec: &'a StringRecord,
 }
 
 impl Row<'_> {
-    fn text(&self, c: Col) -> &str {
+    pub(crate) fn text(&self, c: Col) -> &str {
         self.rec.get(c.idx).unwrap_or("")
     }
 
-    fn error(&self, c: Col, value: &str, why: impl Into<String>) -> IoError {
+    pub(crate) fn error(&self, c: Col, value: &str, why: impl Into<String>) -> IoError {
         IoError::Parse {
             path: self.path.to_path_buf(),
             line: self.line,
@@ -199,7 +209,7 @@ impl Row<'_> {
     }
 
     /// A required finite number.
-    fn number(&self, c: Col) -> Result<f64> {
+    pub(crate) fn number(&self, c: Col) -> Result<f64> {
         let v = self.text(c);
         if v.is_empty() {
             return Err(self.error(c, v, "is empty, a number is required"));
@@ -209,7 +219,7 @@ impl Row<'_> {
 
     /// A finite number in an optional column; an empty field or an absent
     /// column is `None`.
-    fn optional_number(&self, c: Option<Col>) -> Result<Option<f64>> {
+    pub(crate) fn optional_number(&self, c: Option<Col>) -> Result<Option<f64>> {
         match c {
             None => Ok(None),
             Some(c) => {
@@ -235,7 +245,7 @@ impl Row<'_> {
 
 /// Stable sort by time; returns how many rows were out of order, i.e.
 /// earlier than some row above them.
-fn sort_by_time<T>(rows: &mut [T], t: impl Fn(&T) -> f64) -> usize {
+pub(crate) fn sort_by_time<T>(rows: &mut [T], t: impl Fn(&T) -> f64) -> usize {
     let mut latest = f64::NEG_INFINITY;
     let mut out_of_order = 0;
     for r in rows.iter() {
@@ -594,9 +604,13 @@ pub fn read_poses(path: &Path) -> Result<Vec<PoseEstimate>> {
 ///
 /// Requires `dir/beacons.csv`; every other file of format version 1
 /// (`rssi.csv`, `odom.csv`, `truth.csv`, `calibration.csv`,
-/// `fingerprints.csv`) is optional and an absent one gives an empty series
-/// (listed in `LoadReport::files_absent`). `map.yaml` and `scenario.yaml` are
-/// not read here. Skipped rows, reordered rows and ignored columns are in the
+/// `fingerprints.csv`, and the laser sweeps of `scans.csv`, see
+/// [`read_scans`](crate::read_scans)) is optional and an absent one gives an
+/// empty series (listed in `LoadReport::files_absent`, except `scans.csv`,
+/// which is an addition to the format); a UJI survey's
+/// `scans.csv` (no `ranges` column) is left unread and listed in
+/// `LoadReport::files_not_read`. `map.yaml` ([`read_scenario_map`](crate::read_scenario_map))
+/// and `scenario.yaml` are not read here. Skipped rows, reordered rows and ignored columns are in the
 /// returned [`LoadReport`].
 ///
 /// Reference: dataset-format.md.
@@ -622,6 +636,10 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
     let truth_file = optional(TRUTH)?;
     let calibration_file = optional(CALIBRATION)?;
     let fingerprints_file = optional(FINGERPRINTS)?;
+    // An addition to format version 1 that few folders have: its absence
+    // is not news, so it is not listed in `files_absent`.
+    let scans_path = dir.join(crate::scans::SCANS_FILE);
+    let scans_file = open_optional(&scans_path)?.map(|f| (scans_path, f));
 
     let rssi = match rssi_file {
         Some((p, f)) => rssi_from(&p, f, &beacons, &mut report)?,
@@ -643,5 +661,9 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
         Some((p, f)) => fingerprints_from(&p, f, &beacons, &mut report)?,
         None => Vec::new(),
     };
-    Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans: Vec::new() }, report))
+    let scans = match scans_file {
+        Some((p, f)) => crate::scans::scenario_scans(&p, f, &mut report)?,
+        None => Vec::new(),
+    };
+    Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans }, report))
 }

@@ -6,7 +6,7 @@ use std::fmt;
 
 /// A summary of everything a read accepted with a change: rows skipped
 /// because their beacon is not in `beacons.csv`, rows sorted back into time
-/// order, and columns that were not used.
+/// order, columns that were not used, and files left unread.
 ///
 /// Files are named by their file name (`rssi.csv`). Entries exist only for
 /// files where something happened (no `0` counts).
@@ -33,12 +33,18 @@ pub struct LoadReport {
     pub files_read: Vec<String>,
     /// Optional files that were looked for by `read_scenario` and are absent.
     pub files_absent: Vec<String>,
+    /// Files present under a name of the format but holding something else,
+    /// left unread, with why (a UJI survey's `scans.csv` is not laser sweeps).
+    pub files_not_read: BTreeMap<String, String>,
 }
 
 impl LoadReport {
     /// True when nothing was skipped, reordered or ignored.
     pub fn is_clean(&self) -> bool {
-        self.unknown_beacon_rows.is_empty() && self.out_of_order_rows.is_empty() && self.ignored_columns.is_empty()
+        self.unknown_beacon_rows.is_empty()
+            && self.out_of_order_rows.is_empty()
+            && self.ignored_columns.is_empty()
+            && self.files_not_read.is_empty()
     }
 
     /// Total rows skipped for unknown beacons, over all files.
@@ -80,6 +86,9 @@ impl fmt::Display for LoadReport {
         }
         if !self.files_absent.is_empty() {
             write!(f, "; absent: {}", self.files_absent.join(", "))?;
+        }
+        for (file, why) in &self.files_not_read {
+            write!(f, "\n{file}: not read: {why}")?;
         }
         for (file, cols) in &self.ignored_columns {
             let list: Vec<String> = cols.iter().map(|c| format!("`{c}`")).collect();

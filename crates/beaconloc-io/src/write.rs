@@ -39,7 +39,7 @@ pub fn format_f64(x: f64) -> String {
 
 /// Writes the rows of one file; knows the line each row lands on so that a
 /// refused value is reported where it would have been.
-struct RowWriter {
+pub(crate) struct RowWriter {
     writer: csv::Writer<File>,
     path: PathBuf,
     tmp: PathBuf,
@@ -47,11 +47,11 @@ struct RowWriter {
 }
 
 impl RowWriter {
-    fn refuse(&self, column: &str, why: impl Into<String>) -> IoError {
+    pub(crate) fn refuse(&self, column: &str, why: impl Into<String>) -> IoError {
         IoError::Unwritable { path: self.path.clone(), line: self.line + 1, column: column.to_string(), why: why.into() }
     }
 
-    fn num(&self, column: &str, x: f64) -> Result<String> {
+    pub(crate) fn num(&self, column: &str, x: f64) -> Result<String> {
         if x.is_finite() {
             Ok(format_f64(x))
         } else {
@@ -75,7 +75,7 @@ impl RowWriter {
         }
     }
 
-    fn row<I, T>(&mut self, fields: I) -> Result<()>
+    pub(crate) fn row<I, T>(&mut self, fields: I) -> Result<()>
     where
         I: IntoIterator<Item = T>,
         T: AsRef<[u8]>,
@@ -100,13 +100,13 @@ fn io_error(path: &Path, source: std::io::Error) -> IoError {
 
 /// A file fully written to its temporary name, waiting to be renamed.
 #[must_use = "a prepared file is only visible once committed"]
-struct Prepared {
+pub(crate) struct Prepared {
     tmp: PathBuf,
     path: PathBuf,
 }
 
 impl Prepared {
-    fn commit(self) -> Result<()> {
+    pub(crate) fn commit(self) -> Result<()> {
         let result = fs::rename(&self.tmp, &self.path).map_err(|e| io_error(&self.path, e));
         if result.is_err() {
             self.discard();
@@ -124,7 +124,7 @@ impl Prepared {
 /// Writes `header`, then whatever `body` writes, to `path.tmp` and syncs it;
 /// on any error removes the temporary file. `path` itself is untouched
 /// until [`Prepared::commit`].
-fn prepare(path: &Path, header: &[&str], body: impl FnOnce(&mut RowWriter) -> Result<()>) -> Result<Prepared> {
+pub(crate) fn prepare(path: &Path, header: &[&str], body: impl FnOnce(&mut RowWriter) -> Result<()>) -> Result<Prepared> {
     let Some(name) = path.file_name() else {
         return Err(io_error(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path")));
     };
@@ -361,6 +361,13 @@ fn prepare_all(dir: &Path, s: &Scenario, prepared: &mut Vec<Prepared>, stale: &m
             }
             Ok(())
         })?);
+    }
+
+    let path = dir.join(crate::scans::SCANS_FILE);
+    if s.scans.is_empty() {
+        stale.push(path);
+    } else {
+        prepared.push(crate::scans::prepare_scans(&path, &s.scans)?);
     }
     Ok(())
 }
