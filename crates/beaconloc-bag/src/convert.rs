@@ -11,25 +11,34 @@
 //! | `/odom` | `nav_msgs/Odometry` | `odom.csv` (header stamp, x, y, yaw) |
 //! | `/ground_truth` | `geometry_msgs/PoseStamped`, `PoseWithCovarianceStamped` or `nav_msgs/Odometry` | `truth.csv` |
 //! | `/beacon_localization/beacons` | `beaconloc_msgs/BeaconMap` | `beacons.csv` |
+//! | `/scan` | `sensor_msgs/LaserScan` | `scans.csv` (mount from `/tf_static`, see [`crate::laser`]) |
+//! | `/amcl_pose` | `geometry_msgs/PoseWithCovarianceStamped` | `amcl_poses.csv` ([`amcl_poses_from_bag`]; poses.csv columns, method `amcl`) |
 //! | MCAP attachments | `calibration.csv`, `fingerprints.csv`, `scenario.yaml` | the same files |
 //!
 //! Times are the messages' header stamps (nanoseconds), turned into the
 //! nearest `f64` of the decimal value (so a time with up to 9 decimals
 //! written from a CSV comes back identical). A truth pose with a zero
 //! quaternion has no heading. Counted skips, never errors: messages of
-//! beacons not in the map, non-finite values. Series are sorted stably by
+//! beacons not in the map, non-finite values, laser sweeps the scenario
+//! cannot hold (no ranges, zero angle increment...). A sweep whose frame has
+//! no transform in `/tf_static` is kept with the laser at the robot's
+//! centre, and counted. Series are sorted stably by
 //! time, as the CSV reader does, and reordered messages counted.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use beaconloc::{Beacon, BeaconId, OdomSample, PathLossModel, Point2, Pose2, RssiSample, Scenario, TruthSample};
+use beaconloc::{
+    Beacon, BeaconId, OdomSample, PathLossModel, Point2, Pose2, PoseEstimate, RssiSample, Scenario, TruthSample,
+};
 
 use crate::error::{BagError, Result};
 use crate::msg::beaconloc_msgs::{self as bm, BeaconMap, LocationTag};
 use crate::msg::builtin_interfaces::Time;
 use crate::msg::geometry_msgs::{Point, Pose, PoseStamped, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion};
 use crate::msg::nav_msgs::Odometry;
+use crate::msg::sensor_msgs::LaserScan as LaserScanMsg;
+use crate::msg::tf2_msgs::TFMessage;
 use crate::msg::std_msgs::Header;
 use crate::msg::RosMessage;
 use crate::read::{decode_topic, Bag};
@@ -46,6 +55,12 @@ pub struct Topics {
     pub truth: String,
     /// `beaconloc_msgs/BeaconMap`.
     pub beacons: String,
+    /// `sensor_msgs/LaserScan` sweeps.
+    pub scan: String,
+    /// `geometry_msgs/PoseWithCovarianceStamped` of a laser localizer (nav2 AMCL's `amcl_pose`).
+    pub amcl: String,
+    /// `tf2_msgs/TFMessage` static transforms, where a laser's mount is read from and written to.
+    pub tf_static: String,
 }
 
 impl Default for Topics {
@@ -55,6 +70,9 @@ impl Default for Topics {
             odom: "/odom".into(),
             truth: "/ground_truth".into(),
             beacons: "/beacon_localization/beacons".into(),
+            scan: "/scan".into(),
+            amcl: "/amcl_pose".into(),
+            tf_static: "/tf_static".into(),
         }
     }
 }
@@ -76,6 +94,12 @@ pub struct BagReport {
     pub attachments: Vec<String>,
     /// Messages skipped for an unknown encoding, per topic.
     pub skipped_encoding: BTreeMap<String, usize>,
+    /// Messages skipped because the scenario cannot hold them (a laser
+    /// sweep without ranges or with a zero angle increment...), per topic.
+    pub invalid: BTreeMap<String, usize>,
+    /// Laser sweeps whose frame has no transform in `/tf_static`, per frame:
+    /// kept with the laser at the robot's centre.
+    pub scans_without_mount: BTreeMap<String, usize>,
 }
 
 impl std::fmt::Display for BagReport {
@@ -94,6 +118,12 @@ impl std::fmt::Display for BagReport {
         }
         if !self.out_of_order.is_empty() {
             writeln!(f, "messages out of time order (sorted): {}", list(&self.out_of_order))?;
+        }
+        if !self.invalid.is_empty() {
+            writeln!(f, "skipped messages the scenario cannot hold: {}", list(&self.invalid))?;
+        }
+        if !self.scans_without_mount.is_empty() {
+            writeln!(f, "laser frames without a /tf_static transform (mount taken as the robot's centre): {}", list(&self.scans_without_mount))?;
         }
         if !self.skipped_encoding.is_empty() {
             writeln!(f, "skipped messages of other encodings: {}", list(&self.skipped_encoding))?;
@@ -197,6 +227,10 @@ pub fn scenario_from_bag(
         s.truth = sorted(truth, |t| t.t_s, &topics.truth, &mut report);
     }
 
+    if bag.has_topic(&topics.scan) {
+        s.scans = scans_from_bag(bag, topics, &mut report)?;
+    }
+
     // Calibration and survey files have no ROS message: `convert` carries
     // them as MCAP attachments, read back through the CSV reader so they
     // get the same validation and error messages.
@@ -221,6 +255,50 @@ pub fn scenario_from_bag(
         report.attachments.push(beaconloc_io::META_FILE.to_string());
     }
     Ok((s, report, meta))
+}
+
+/// The laser sweeps on `topics.scan`, each with its laser's mount from
+/// `topics.tf_static`, sorted by time (see [`crate::laser`] for the
+/// conversions and the module docs for what is counted).
+pub fn scans_from_bag(bag: &Bag, topics: &Topics, report: &mut BagReport) -> Result<Vec<beaconloc::laser::LaserScan>> {
+    let mut tree = crate::laser::StaticTree::default();
+    if bag.has_topic(&topics.tf_static) {
+        for (_, _, m) in decode_topic::<TFMessage>(bag, &topics.tf_static)? {
+            tree.add(&m.transforms);
+        }
+    }
+    let mut scans = Vec::new();
+    for (_, _, m) in decode_topic::<LaserScanMsg>(bag, &topics.scan)? {
+        let mount = tree.pose_in_root(&m.header.frame_id).unwrap_or_else(|| {
+            *report.scans_without_mount.entry(m.header.frame_id.clone()).or_default() += 1;
+            Pose2::new(0.0, 0.0, 0.0)
+        });
+        match crate::laser::scan_from_msg(&m, mount) {
+            Ok(scan) => scans.push(scan),
+            Err(_) => *report.invalid.entry(topics.scan.clone()).or_default() += 1,
+        }
+    }
+    report.used.insert(topics.scan.clone(), scans.len());
+    Ok(sorted(scans, |s| s.t_s, &topics.scan, report))
+}
+
+/// The laser localizer's estimates on `topic` (nav2 AMCL's `amcl_pose`) as
+/// poses.csv rows with method `amcl`, sorted by time; empty when the bag
+/// has no such topic. Non-finite positions or covariances and negative
+/// variances are counted skips in `report.non_finite`.
+pub fn amcl_poses_from_bag(bag: &Bag, topic: &str, report: &mut BagReport) -> Result<Vec<PoseEstimate>> {
+    if !bag.has_topic(topic) {
+        return Ok(Vec::new());
+    }
+    let mut out = Vec::new();
+    for (_, _, m) in decode_topic::<PoseWithCovarianceStamped>(bag, topic)? {
+        match crate::laser::pose_estimate_of(&m, "amcl") {
+            Some(e) => out.push(e),
+            None => *report.non_finite.entry(topic.to_string()).or_default() += 1,
+        }
+    }
+    report.used.insert(topic.to_string(), out.len());
+    Ok(sorted(out, |e| e.t_s, topic, report))
 }
 
 fn sorted<T>(mut v: Vec<T>, t: impl Fn(&T) -> f64, topic: &str, report: &mut BagReport) -> Vec<T> {
@@ -327,21 +405,47 @@ fn log_time(t: Time) -> u64 {
 /// Writes a scenario as an MCAP bag: the beacon map, the advertisements,
 /// odometry and ground truth as messages in time order, and `extra`
 /// files (calibration.csv, fingerprints.csv, scenario.yaml) as attachments.
+/// Laser sweeps go on `topics.scan`, with `base_link -> laser` on
+/// `topics.tf_static`, as [`write_scenario_mcap_with`] writes them.
 pub fn write_scenario_mcap(path: &Path, s: &Scenario, topics: &Topics, extra: &[(String, Vec<u8>)]) -> Result<()> {
+    write_scenario_mcap_with(path, s, topics, extra, &[])
+}
+
+/// [`write_scenario_mcap`], plus a laser localizer's estimates (an
+/// `amcl_poses.csv`) on `topics.amcl` as `PoseWithCovarianceStamped` in
+/// `map`. Laser sweeps are `sensor_msgs/LaserScan` in frame `laser`
+/// (`laser_1`, `laser_2`... for further distinct mounts), the transforms
+/// from `base_link` (the mounts) on `topics.tf_static` once at the start
+/// when there are sweeps.
+pub fn write_scenario_mcap_with(
+    path: &Path,
+    s: &Scenario,
+    topics: &Topics,
+    extra: &[(String, Vec<u8>)],
+    amcl: &[PoseEstimate],
+) -> Result<()> {
     enum Item {
         Rssi(usize),
         Odom(usize),
         Truth(usize),
+        Scan(usize),
+        Amcl(usize),
     }
     let mut items: Vec<(f64, Item)> = Vec::with_capacity(s.rssi.len() + s.odom.len() + s.truth.len());
     items.extend(s.rssi.iter().enumerate().map(|(i, r)| (r.t_s, Item::Rssi(i))));
     items.extend(s.odom.iter().enumerate().map(|(i, o)| (o.t_s, Item::Odom(i))));
     items.extend(s.truth.iter().enumerate().map(|(i, t)| (t.t_s, Item::Truth(i))));
+    items.extend(s.scans.iter().enumerate().map(|(i, t)| (t.t_s, Item::Scan(i))));
+    items.extend(amcl.iter().enumerate().map(|(i, t)| (t.t_s, Item::Amcl(i))));
     items.sort_by(|a, b| a.0.total_cmp(&b.0));
     let t0 = Time::from_secs_f64(items.first().map_or(0.0, |i| i.0))?;
 
     let mut rec = McapRecorder::create(path)?;
     rec.write(&topics.beacons, log_time(t0), &beacon_map(&s.beacons, "map", t0))?;
+    let (mounts, scan_frames) = crate::laser::mount_frames(&s.scans, "base_link", t0);
+    if !s.scans.is_empty() {
+        rec.write(&topics.tf_static, log_time(t0), &TFMessage { transforms: mounts })?;
+    }
     for (_, item) in &items {
         match *item {
             Item::Rssi(i) => {
@@ -365,6 +469,14 @@ pub fn write_scenario_mcap(path: &Path, s: &Scenario, topics: &Topics, extra: &[
                     },
                 };
                 rec.write(&topics.truth, log_time(m.header.stamp), &m)?;
+            }
+            Item::Scan(i) => {
+                let m = crate::laser::laser_scan_msg(&s.scans[i], &scan_frames[i])?;
+                rec.write(&topics.scan, log_time(m.header.stamp), &m)?;
+            }
+            Item::Amcl(i) => {
+                let m = crate::laser::pose_with_covariance_msg(&amcl[i], "map")?;
+                rec.write(&topics.amcl, log_time(m.header.stamp), &m)?;
             }
         }
     }

@@ -1,7 +1,7 @@
 //! # beaconloc-bag: ROS messages and bag files, without a ROS install
 //!
 //! - [`msg`]: the ROS message types the system uses (`std_msgs`,
-//!   `geometry_msgs`, `nav_msgs`, `tf2_msgs`, `visualization_msgs` and this
+//!   `geometry_msgs`, `nav_msgs`, `sensor_msgs/LaserScan`, `tf2_msgs`, `visualization_msgs` and this
 //!   project's `beaconloc_msgs`) as serde structs, with their `.msg`
 //!   definitions and the concatenated schema text of rosbag2 / MCAP.
 //! - [`cdr`]: ROS 2 CDR with the encapsulation header; [`ros1`]: the ROS 1
@@ -9,7 +9,9 @@
 //! - [`read`]: MCAP, rosbag2 (sqlite3 or MCAP storage) and ROS 1 `.bag`
 //!   (format 2.0) into one list of messages; [`write`]: MCAP in the ROS 2
 //!   profile.
-//! - [`convert`]: bags to [`beaconloc::Scenario`] and back.
+//! - [`convert`]: bags to [`beaconloc::Scenario`] and back; [`laser`]:
+//!   `sensor_msgs/LaserScan`, laser mounts from `/tf_static` and
+//!   `amcl_pose` to and from the core types.
 //!
 //! Cross-checked in tests against independent Python implementations
 //! (`rosbags`, `mcap`, `mcap-ros2-support`): they read our bags with their
@@ -27,6 +29,7 @@
 pub mod cdr;
 pub mod convert;
 mod error;
+pub mod laser;
 pub mod msg;
 pub mod read;
 pub mod ros1;

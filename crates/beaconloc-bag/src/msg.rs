@@ -438,10 +438,54 @@ pub mod tf2_msgs {
     ros_message!(TFMessage, "tf2_msgs/msg/TFMessage", "geometry_msgs/TransformStamped[] transforms\n");
 }
 
-/// `sensor_msgs` (only what `visualization_msgs/Marker` needs).
+/// `sensor_msgs` (what `visualization_msgs/Marker` needs, and `LaserScan`).
 pub mod sensor_msgs {
     use super::std_msgs::Header;
     use super::*;
+
+    /// `sensor_msgs/msg/LaserScan`: one sweep of a planar laser. Beam `i`
+    /// points at `angle_min + i * angle_increment` in `header.frame_id`; the
+    /// stamp is the first beam's time. Ranges outside `[range_min,
+    /// range_max]` are no return; REP 117: `+inf` nothing detected, `-inf`
+    /// too close, NaN an erroneous reading.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct LaserScan {
+        /// Stamp (first beam) and the laser's frame.
+        pub header: Header,
+        /// Angle of the first beam, rad.
+        pub angle_min: f32,
+        /// Angle of the last beam, rad.
+        pub angle_max: f32,
+        /// Angle between beams, rad (negative: clockwise).
+        pub angle_increment: f32,
+        /// Time between beams, s.
+        pub time_increment: f32,
+        /// Time between sweeps, s.
+        pub scan_time: f32,
+        /// Shortest valid range, m.
+        pub range_min: f32,
+        /// Longest valid range, m.
+        pub range_max: f32,
+        /// One range per beam, m.
+        pub ranges: Vec<f32>,
+        /// One intensity per beam (device units), or none.
+        pub intensities: Vec<f32>,
+    }
+
+    ros_message!(LaserScan, "sensor_msgs/msg/LaserScan", LASER_SCAN_DEFINITION);
+
+    /// The ROS 2 `sensor_msgs/msg/LaserScan.msg` fields (comments dropped).
+    const LASER_SCAN_DEFINITION: &str = "std_msgs/Header header
+float32 angle_min
+float32 angle_max
+float32 angle_increment
+float32 time_increment
+float32 scan_time
+float32 range_min
+float32 range_max
+float32[] ranges
+float32[] intensities
+";
 
     /// `sensor_msgs/msg/CompressedImage`.
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -715,6 +759,7 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
         nav_msgs::OccupancyGrid,
         tf2_msgs::TFMessage,
         sensor_msgs::CompressedImage,
+        sensor_msgs::LaserScan,
         visualization_msgs::UVCoordinate,
         visualization_msgs::MeshFile,
         visualization_msgs::Marker,
@@ -815,6 +860,7 @@ mod tests {
             "beaconloc_msgs/msg/BeaconDistances",
             "beaconloc_msgs/msg/BeaconMap",
             "geometry_msgs/msg/PoseStamped",
+            "sensor_msgs/msg/LaserScan",
         ] {
             schema_text(name).unwrap_or_else(|e| panic!("{name}: {e}"));
         }

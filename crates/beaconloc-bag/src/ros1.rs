@@ -10,8 +10,13 @@
 use crate::error::{BagError, Result};
 use crate::msg::beaconloc_msgs::{Beacon, BeaconMap, LocationTag};
 use crate::msg::builtin_interfaces::Time;
-use crate::msg::geometry_msgs::{Point, Pose, PoseStamped, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion};
+use crate::msg::geometry_msgs::{
+    Point, Pose, PoseStamped, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Transform, TransformStamped,
+    Vector3,
+};
 use crate::msg::nav_msgs::Odometry;
+use crate::msg::sensor_msgs::LaserScan;
+use crate::msg::tf2_msgs::TFMessage;
 use crate::msg::std_msgs::Header;
 use crate::msg::RosMessage;
 
@@ -42,6 +47,16 @@ impl<'a> Cursor<'a> {
         let mut a = [0u8; 8];
         a.copy_from_slice(b);
         Ok(f64::from_le_bytes(a))
+    }
+    fn f32(&mut self) -> std::result::Result<f32, String> {
+        let b = self.take(4)?;
+        Ok(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    fn f32_seq(&mut self) -> std::result::Result<Vec<f32>, String> {
+        let n = self.u32()? as usize;
+        // Checked against the bytes left before allocating: garbage may claim 4e9 values.
+        let bytes = self.take(n.checked_mul(4).ok_or_else(|| format!("{n} float32 values overflow"))?)?;
+        Ok(bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
     }
     fn bool(&mut self) -> std::result::Result<bool, String> {
         Ok(self.u8()? != 0)
@@ -121,6 +136,44 @@ pub fn pose_with_covariance_stamped(bytes: &[u8]) -> Result<PoseWithCovarianceSt
     run(bytes, |c| Ok(PoseWithCovarianceStamped { header: c.header()?, pose: c.pose_cov()? }))
 }
 
+/// `tf2_msgs/TFMessage` in the ROS 1 layout (`/tf_static`, for a laser's mount).
+pub fn tf_message(bytes: &[u8]) -> Result<TFMessage> {
+    run(bytes, |c| {
+        let n = c.u32()? as usize;
+        // Each transform takes at least 72 bytes: a huge count in garbage must not allocate.
+        if n > c.buf.len() / 72 + 1 {
+            return Err(format!("{n} transforms cannot fit in {} bytes", c.buf.len()));
+        }
+        let mut transforms = Vec::with_capacity(n);
+        for _ in 0..n {
+            let header = c.header()?;
+            let child_frame_id = c.string()?;
+            let translation = Vector3 { x: c.f64()?, y: c.f64()?, z: c.f64()? };
+            let rotation = Quaternion { x: c.f64()?, y: c.f64()?, z: c.f64()?, w: c.f64()? };
+            transforms.push(TransformStamped { header, child_frame_id, transform: Transform { translation, rotation } });
+        }
+        Ok(TFMessage { transforms })
+    })
+}
+
+/// `sensor_msgs/LaserScan` in the ROS 1 layout (same fields as ROS 2).
+pub fn laser_scan(bytes: &[u8]) -> Result<LaserScan> {
+    run(bytes, |c| {
+        Ok(LaserScan {
+            header: c.header()?,
+            angle_min: c.f32()?,
+            angle_max: c.f32()?,
+            angle_increment: c.f32()?,
+            time_increment: c.f32()?,
+            scan_time: c.f32()?,
+            range_min: c.f32()?,
+            range_max: c.f32()?,
+            ranges: c.f32_seq()?,
+            intensities: c.f32_seq()?,
+        })
+    })
+}
+
 /// `beaconloc_msgs/BeaconMap` in the ROS 1 layout.
 pub fn beacon_map(bytes: &[u8]) -> Result<BeaconMap> {
     run(bytes, |c| {
@@ -166,3 +219,5 @@ from_ros1!(Odometry, odometry);
 from_ros1!(PoseStamped, pose_stamped);
 from_ros1!(PoseWithCovarianceStamped, pose_with_covariance_stamped);
 from_ros1!(BeaconMap, beacon_map);
+from_ros1!(LaserScan, laser_scan);
+from_ros1!(TFMessage, tf_message);

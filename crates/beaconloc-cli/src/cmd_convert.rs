@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
-use beaconloc::Scenario;
-use beaconloc_bag::convert::{scenario_from_bag, write_scenario_mcap, Topics};
+use beaconloc::{PoseEstimate, Scenario};
+use beaconloc_bag::convert::{amcl_poses_from_bag, scenario_from_bag, write_scenario_mcap_with, Topics};
 use beaconloc_bag::read::{is_bag, Bag};
 
 /// Where a bag's data is: topics and the beacon map.
@@ -39,6 +39,7 @@ impl BagArgs {
             odom: self.odom_topic.clone(),
             truth: self.truth_topic.clone(),
             beacons: self.beacons_topic.clone(),
+            ..Topics::default()
         }
     }
 }
@@ -52,20 +53,52 @@ pub struct ConvertArgs {
     pub dst: PathBuf,
     #[command(flatten)]
     pub bag: BagArgs,
+    /// Topic of the sensor_msgs/LaserScan sweeps: bag to scans.csv (the
+    /// laser's mount from /tf_static), scans.csv to bag.
+    #[arg(long, default_value = "/scan")]
+    pub scan_topic: String,
+    /// Topic of a laser localizer's geometry_msgs/PoseWithCovarianceStamped
+    /// (nav2 AMCL's amcl_pose): bag to amcl_poses.csv (poses.csv columns,
+    /// method `amcl`), amcl_poses.csv to bag.
+    #[arg(long, default_value = "/amcl_pose")]
+    pub amcl_topic: String,
+}
+
+/// The file `convert` writes a bag's AMCL poses to, in poses.csv format.
+pub const AMCL_POSES_FILE: &str = "amcl_poses.csv";
+
+impl ConvertArgs {
+    fn topics(&self) -> Topics {
+        Topics { scan: self.scan_topic.clone(), amcl: self.amcl_topic.clone(), ..self.bag.topics() }
+    }
 }
 
 /// The scenario in a bag, with what was skipped printed to stderr.
 pub fn read_bag(path: &Path, a: &BagArgs) -> Result<(Scenario, Option<Vec<u8>>)> {
+    read_bag_with(path, a, &a.topics(), None).map(|(s, meta, _)| (s, meta))
+}
+
+/// [`read_bag`] with these topics, and the AMCL poses on `amcl_topic` when given.
+fn read_bag_with(
+    path: &Path,
+    a: &BagArgs,
+    topics: &Topics,
+    amcl_topic: Option<&str>,
+) -> Result<(Scenario, Option<Vec<u8>>, Vec<PoseEstimate>)> {
     let beacons = match &a.beacons {
         Some(p) => Some(beaconloc_io::read_beacons(p).with_context(|| format!("reading beacons {}", p.display()))?),
         None => None,
     };
     let bag = Bag::open(path).with_context(|| format!("reading bag {}", path.display()))?;
     eprintln!("{}: {} ({} messages)", path.display(), bag.format, bag.messages.len());
-    let (s, report, meta) =
-        scenario_from_bag(&bag, &a.topics(), beacons).with_context(|| format!("reading bag {}", path.display()))?;
+    let (s, mut report, meta) =
+        scenario_from_bag(&bag, topics, beacons).with_context(|| format!("reading bag {}", path.display()))?;
+    let amcl = match amcl_topic {
+        Some(t) => amcl_poses_from_bag(&bag, t, &mut report).with_context(|| format!("reading bag {}", path.display()))?,
+        None => Vec::new(),
+    };
     eprint!("{report}");
-    Ok((s, meta))
+    Ok((s, meta, amcl))
 }
 
 /// For `locate`: the scenario in `path` when it is a bag, `None` for a scenario folder.
@@ -91,19 +124,25 @@ pub fn run(a: ConvertArgs) -> Result<()> {
         if a.dst.join("beacons.csv").exists() {
             bail!("{} already holds a scenario (beacons.csv); choose an empty folder", a.dst.display());
         }
-        let (s, meta) = read_bag(&a.src, &a.bag)?;
+        let (s, meta, amcl) = read_bag_with(&a.src, &a.bag, &a.topics(), Some(&a.amcl_topic))?;
         beaconloc_io::write_scenario(&a.dst, &s).with_context(|| format!("writing scenario {}", a.dst.display()))?;
+        if !amcl.is_empty() {
+            let p = a.dst.join(AMCL_POSES_FILE);
+            beaconloc_io::write_poses(&p, &amcl).with_context(|| format!("writing {}", p.display()))?;
+        }
         if let Some(meta) = meta {
             let p = a.dst.join(beaconloc_io::META_FILE);
             std::fs::write(&p, meta).with_context(|| format!("writing {}", p.display()))?;
         }
         eprintln!(
-            "wrote {}: {} beacons, {} RSSI, {} odometry, {} truth rows",
+            "wrote {}: {} beacons, {} RSSI, {} odometry, {} truth rows, {} laser sweeps, {} AMCL poses",
             a.dst.display(),
             s.beacons.len(),
             s.rssi.len(),
             s.odom.len(),
-            s.truth.len()
+            s.truth.len(),
+            s.scans.len(),
+            amcl.len()
         );
         return Ok(());
     }
@@ -129,13 +168,21 @@ pub fn run(a: ConvertArgs) -> Result<()> {
             extra.push((name.to_string(), std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?));
         }
     }
-    write_scenario_mcap(&a.dst, &s, &a.bag.topics(), &extra).with_context(|| format!("writing {}", a.dst.display()))?;
+    let amcl_path = a.src.join(AMCL_POSES_FILE);
+    let amcl = if amcl_path.exists() {
+        beaconloc_io::read_poses(&amcl_path).with_context(|| format!("reading {}", amcl_path.display()))?
+    } else {
+        Vec::new()
+    };
+    write_scenario_mcap_with(&a.dst, &s, &a.topics(), &extra, &amcl).with_context(|| format!("writing {}", a.dst.display()))?;
     eprintln!(
-        "wrote {}: {} advertisements, {} odometry, {} truth messages, attachments: {}",
+        "wrote {}: {} advertisements, {} odometry, {} truth, {} laser sweeps, {} AMCL pose messages, attachments: {}",
         a.dst.display(),
         s.rssi.len(),
         s.odom.len(),
         s.truth.len(),
+        s.scans.len(),
+        amcl.len(),
         extra.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
     );
     Ok(())
