@@ -106,6 +106,7 @@ mod tests {
         round_trip(&PoseWithCovarianceStamped::default());
         round_trip(&MarkerArray { markers: vec![Default::default(), Default::default()] });
         round_trip(&BeaconDistances { beacons: vec![BeaconDistance::default()], ..Default::default() });
+        round_trip(&crate::msg::sensor_msgs::LaserScan { ranges: vec![1.0, f32::INFINITY], intensities: vec![7.0], ..Default::default() });
     }
 
     proptest! {
@@ -121,6 +122,9 @@ mod tests {
             let _ = crate::ros1::odometry(&bytes);
             let _ = crate::ros1::beacon_map(&bytes);
             let _ = crate::ros1::location_tag(&bytes);
+            let _ = crate::ros1::laser_scan(&bytes);
+            let _ = crate::ros1::tf_message(&bytes);
+            let _ = decode::<crate::msg::sensor_msgs::LaserScan>(&b);
         }
 
         #[test]

@@ -179,5 +179,118 @@ fn we_read_bags_written_by_rosbags_and_mcap_ros2() {
             assert_eq!((got.x_m, got.y_m), (w.1, w.2), "{name}");
             assert!(beaconloc::wrap_angle(got.theta_rad.unwrap() - w.3).abs() < 1e-12, "{name}");
         }
+        check_laser(name, &s, &bag, &report);
     }
+}
+
+/// The sweeps, mount and AMCL poses bag_peer.py writes (its `laser_content()`).
+fn check_laser(name: &str, s: &beaconloc::Scenario, bag: &Bag, report: &beaconloc_bag::convert::BagReport) {
+    use beaconloc_bag::laser::f64_of_f32;
+    assert!(report.invalid.is_empty() && report.scans_without_mount.is_empty(), "{name}: {report}");
+    assert_eq!(s.scans.len(), 10, "{name}");
+    for (k, sc) in s.scans.iter().enumerate() {
+        let t = (1_700_000_000 + k / 5) as f64 + ((k % 5) * 200_000_000 + 77) as f64 * 1e-9;
+        assert!((sc.t_s - t).abs() < 1e-6, "{name}: t {} vs {t}", sc.t_s);
+        let mut want: Vec<f64> = (0..7).map(|i| f64_of_f32((0.5 + 0.1 * k as f64 + 0.25 * i as f64) as f32)).collect();
+        want[3] = f64::INFINITY;
+        if k % 3 == 0 {
+            want[5] = f64::INFINITY; // NaN, an erroneous reading, is no return
+        }
+        if k == 9 {
+            want.reverse(); // written clockwise
+        }
+        assert_eq!(sc.ranges_m, want, "{name} scan {k}");
+        let sp = &sc.spec;
+        assert_eq!((sp.angle_min_rad, sp.angle_increment_rad, sp.n_beams), (-1.5, 0.5, 7), "{name} scan {k}");
+        assert_eq!((sp.range_min_m, sp.range_max_m), (0.02, 4.0), "{name}");
+        assert_eq!((sp.mount.x, sp.mount.y), (0.15, -0.05), "{name}");
+        assert!((sp.mount.theta - 0.1).abs() < 1e-12, "{name}: {:?}", sp.mount);
+    }
+    let mut r = beaconloc_bag::convert::BagReport::default();
+    let poses = beaconloc_bag::convert::amcl_poses_from_bag(bag, "/amcl_pose", &mut r).unwrap();
+    assert_eq!(poses.len(), 5, "{name}");
+    for (k, p) in poses.iter().enumerate() {
+        let t = (1_700_000_000 + k / 2) as f64 + ((k % 2) * 500_000_000 + 9) as f64 * 1e-9;
+        assert!((p.t_s - t).abs() < 1e-6, "{name}");
+        assert_eq!((p.x_m, p.y_m, p.method.as_str()), (2.0 + 0.1 * k as f64, 1.0 - 0.2 * k as f64, "amcl"), "{name}");
+        assert!(beaconloc::wrap_angle(p.theta_rad.unwrap() - 0.2 * k as f64).abs() < 1e-12, "{name}");
+        assert_eq!(p.covariance, Some(beaconloc::Cov2 { xx: 0.04 + 0.01 * k as f64, yy: 0.09, xy: 0.005 }), "{name}");
+    }
+}
+
+#[test]
+fn python_peers_read_our_laser_scans_and_amcl_poses_identically() {
+    use beaconloc::laser::{LaserScan, LaserSpec};
+    let Some(py) = python() else { return };
+    let (mut s, _) = beaconloc_io::read_scenario(&example()).unwrap();
+    let t0 = s.rssi[0].t_s;
+    let spec = LaserSpec { mount: beaconloc::Pose2::new(0.12, -0.03, 0.5), ..LaserSpec::urg_04lx() };
+    s.scans = (0..5)
+        .map(|k| {
+            let ranges = (0..spec.n_beams)
+                .map(|i| match (i + k) % 50 {
+                    0 => f64::INFINITY,
+                    1 => f64::NEG_INFINITY,
+                    j => 0.02 + 0.001 * (j * 37 % 3000) as f64,
+                })
+                .collect();
+            LaserScan::new(t0 + 0.1 * k as f64, spec, ranges).unwrap()
+        })
+        .collect();
+    let other = LaserSpec { angle_min_rad: -1.0, angle_increment_rad: 0.25, n_beams: 9, range_min_m: 0.1, range_max_m: 30.0, mount: beaconloc::Pose2::default() };
+    s.scans.push(LaserScan::new(t0 + 0.55, other, vec![1.5; 9]).unwrap());
+    let amcl = vec![beaconloc::PoseEstimate {
+        t_s: t0 + 0.2,
+        x_m: 1.25,
+        y_m: -0.5,
+        theta_rad: Some(0.75),
+        method: "amcl".into(),
+        covariance: Some(beaconloc::Cov2 { xx: 0.04, yy: 0.09, xy: -0.01 }),
+    }];
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("s.mcap");
+    beaconloc_bag::convert::write_scenario_mcap_with(&bag, &s, &Topics::default(), &[], &amcl).unwrap();
+    let v = peer(&py, &["read".as_ref(), bag.as_os_str(), msg_dir().as_os_str()]);
+    let n = v["messages"].as_u64().unwrap();
+    assert_eq!(n as usize, 1 + s.rssi.len() + s.odom.len() + s.truth.len() + s.scans.len() + 1 + amcl.len());
+    assert_eq!(v["identical_mcap_ros2"].as_u64().unwrap(), n, "mcap-ros2-support re-encoded different bytes");
+    assert_eq!(v["identical_rosbags"].as_u64().unwrap(), n, "rosbags re-encoded different bytes");
+
+    let scan = &v["topics"]["/scan"];
+    assert_eq!(scan["type"], "sensor_msgs/msg/LaserScan");
+    assert_eq!(scan["count"].as_u64().unwrap(), 6);
+    // float32 values; serde_json's default float parsing can be one f64 ulp
+    // off, never enough to change the f32.
+    let f = |j: &serde_json::Value| -> f32 {
+        match j.as_str() {
+            Some(t) => t.parse().unwrap(),
+            None => j.as_f64().unwrap() as f32,
+        }
+    };
+    let first = &scan["first"];
+    assert_eq!(first["stamp"][2], "laser");
+    assert_eq!(f(&first["angle_min"]), spec.angle_min_rad as f32);
+    assert_eq!(f(&first["angle_increment"]), spec.angle_increment_rad as f32);
+    assert_eq!(f(&first["angle_max"]), spec.angle(681) as f32);
+    assert_eq!((f(&first["range_min"]), f(&first["range_max"])), (0.02, 4.0));
+    let ranges: Vec<f32> = first["ranges"].as_array().unwrap().iter().map(f).collect();
+    let want: Vec<f32> = s.scans[0].ranges_m.iter().map(|&r| r as f32).collect();
+    assert_eq!(ranges, want);
+    assert!(first["intensities"].as_array().unwrap().is_empty());
+    let last = &scan["last"];
+    assert_eq!(last["stamp"][2], "laser_1", "a second mount gets its own frame");
+    assert_eq!(last["ranges"].as_array().unwrap().len(), 9);
+
+    let tf = &v["topics"]["/tf_static"]["first"]["transforms"];
+    assert_eq!(tf[0][0], "base_link");
+    assert_eq!(tf[0][1], "laser");
+    assert_eq!((tf[0][2].as_f64().unwrap(), tf[0][3].as_f64().unwrap()), (0.12, -0.03));
+    assert!((2.0 * tf[0][4].as_f64().unwrap().atan2(tf[0][5].as_f64().unwrap()) - 0.5).abs() < 1e-12);
+    assert_eq!(tf[1][1], "laser_1");
+
+    let pose = &v["topics"]["/amcl_pose"]["first"];
+    assert_eq!(pose["stamp"][2], "map");
+    assert_eq!((pose["x"].as_f64().unwrap(), pose["y"].as_f64().unwrap()), (1.25, -0.5));
+    let cov: Vec<f64> = pose["cov"].as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect();
+    assert_eq!((cov[0], cov[1], cov[6], cov[7]), (0.04, -0.01, -0.01, 0.09));
 }

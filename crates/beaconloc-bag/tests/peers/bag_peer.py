@@ -25,6 +25,9 @@ def typestore(store, msgdir):
     for name in OUR_TYPES:
         text = (Path(msgdir) / f"{name}.msg").read_text()
         add.update(get_types_from_msg(text, f"beaconloc_msgs/msg/{name}"))
+    if "tf2_msgs/msg/TFMessage" not in ts.types:
+        # rosbags' ROS 1 Noetic store leaves tf2_msgs out; its definition is one line.
+        add.update(get_types_from_msg("geometry_msgs/TransformStamped[] transforms\n", "tf2_msgs/msg/TFMessage"))
     ts.register(add)
     return ts
 
@@ -76,6 +79,16 @@ def stamp(h):
     return [h.stamp.sec, h.stamp.nanosec, h.frame_id]
 
 
+def num(x):
+    """A float for JSON: non-finite values as the text Rust parses ("inf", "-inf", "NaN")."""
+    x = float(x)
+    if math.isnan(x):
+        return "NaN"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return x
+
+
 def summarize(name, m):
     if name == "beaconloc_msgs/msg/LocationTag":
         return {"stamp": stamp(m.header), "tag_id": m.tag_id, "group_id": m.group_id, "rssi": m.rssi}
@@ -99,6 +112,11 @@ def summarize(name, m):
     if name == "tf2_msgs/msg/TFMessage":
         return {"transforms": [[t.header.frame_id, t.child_frame_id, t.transform.translation.x, t.transform.translation.y,
                                 t.transform.rotation.z, t.transform.rotation.w] for t in m.transforms]}
+    if name == "sensor_msgs/msg/LaserScan":
+        return {"stamp": stamp(m.header), "angle_min": float(m.angle_min), "angle_max": float(m.angle_max),
+                "angle_increment": float(m.angle_increment), "time_increment": float(m.time_increment),
+                "scan_time": float(m.scan_time), "range_min": float(m.range_min), "range_max": float(m.range_max),
+                "ranges": [num(r) for r in m.ranges], "intensities": [num(r) for r in m.intensities]}
     if name == "visualization_msgs/msg/MarkerArray":
         return {"markers": [[k.ns, k.id, k.type, k.text, k.pose.position.x, k.pose.position.y] for k in m.markers]}
     return {}
@@ -115,6 +133,24 @@ def content():
     odom = [(1_700_000_000 + k // 20, (k % 20) * 50_000_000, 0.01 * k, -0.02 * k, 0.05 * k - 1.0) for k in range(40)]
     truth = [(1_700_000_000 + k // 5, (k % 5) * 200_000_000, 3.0 + 0.1 * k, 2.0 - 0.05 * k, 0.3 - 0.1 * k) for k in range(20)]
     return tags, odom, truth
+
+
+def laser_content():
+    """Sweeps (the last one clockwise), the laser's mount and AMCL poses."""
+    scans = []
+    for k in range(10):
+        ranges = [0.5 + 0.1 * k + 0.25 * i for i in range(7)]
+        ranges[3] = math.inf
+        if k % 3 == 0:
+            ranges[5] = math.nan
+        if k == 9:
+            amin, amax, inc = 1.5, -1.5, -0.5
+        else:
+            amin, amax, inc = -1.5, 1.5, 0.5
+        scans.append((1_700_000_000 + k // 5, (k % 5) * 200_000_000 + 77, amin, amax, inc, ranges))
+    mount = (0.15, -0.05, 0.1)
+    amcl = [(1_700_000_000 + k // 2, (k % 2) * 500_000_000 + 9, 2.0 + 0.1 * k, 1.0 - 0.2 * k, 0.2 * k, 0.04 + 0.01 * k) for k in range(5)]
+    return scans, mount, amcl
 
 
 def build(ts, ros1):
@@ -154,6 +190,24 @@ def build(ts, ros1):
     for n, (sec, nsec, x, y, yaw) in enumerate(truth):
         out.append(("/ground_truth", "geometry_msgs/msg/PoseStamped", sec, nsec,
                     T["geometry_msgs/msg/PoseStamped"](header=header(sec, nsec, "map", n), pose=Pose(position=P(x=x, y=y, z=0.0), orientation=quat(yaw)))))
+    scans, mount, amcl = laser_content()
+    LS = T["sensor_msgs/msg/LaserScan"]
+    for n, (sec, nsec, amin, amax, inc, ranges) in enumerate(scans):
+        out.append(("/scan", "sensor_msgs/msg/LaserScan", sec, nsec,
+                    LS(header=header(sec, nsec, "laser", n), angle_min=amin, angle_max=amax, angle_increment=inc,
+                       time_increment=0.0001, scan_time=0.1, range_min=0.02, range_max=4.0,
+                       ranges=np.array(ranges, dtype=np.float32), intensities=np.full(7, 100.0, dtype=np.float32))))
+    Tr = T["geometry_msgs/msg/Transform"]
+    TS = T["geometry_msgs/msg/TransformStamped"]
+    tf = TS(header=header(1_700_000_000, 0, "base_link"), child_frame_id="laser",
+            transform=Tr(translation=V3(x=mount[0], y=mount[1], z=0.2), rotation=quat(mount[2])))
+    out.append(("/tf_static", "tf2_msgs/msg/TFMessage", 1_700_000_000, 0, T["tf2_msgs/msg/TFMessage"](transforms=[tf])))
+    for n, (sec, nsec, x, y, yaw, var) in enumerate(amcl):
+        c = np.zeros(36, dtype=np.float64)
+        c[0], c[1], c[6], c[7], c[35] = var, 0.005, 0.005, 0.09, 0.02
+        pwc = T["geometry_msgs/msg/PoseWithCovariance"](pose=Pose(position=P(x=x, y=y, z=0.0), orientation=quat(yaw)), covariance=c)
+        out.append(("/amcl_pose", "geometry_msgs/msg/PoseWithCovarianceStamped", sec, nsec,
+                    T["geometry_msgs/msg/PoseWithCovarianceStamped"](header=header(sec, nsec, "map", n), pose=pwc)))
     out.sort(key=lambda m: (m[2], m[3]))
     return out
 
