@@ -64,9 +64,6 @@ pub struct ConvertArgs {
     pub amcl_topic: String,
 }
 
-/// The file `convert` writes a bag's AMCL poses to, in poses.csv format.
-pub const AMCL_POSES_FILE: &str = "amcl_poses.csv";
-
 impl ConvertArgs {
     fn topics(&self) -> Topics {
         Topics { scan: self.scan_topic.clone(), amcl: self.amcl_topic.clone(), ..self.bag.topics() }
@@ -127,7 +124,7 @@ pub fn run(a: ConvertArgs) -> Result<()> {
         let (s, meta, amcl) = read_bag_with(&a.src, &a.bag, &a.topics(), Some(&a.amcl_topic))?;
         beaconloc_io::write_scenario(&a.dst, &s).with_context(|| format!("writing scenario {}", a.dst.display()))?;
         if !amcl.is_empty() {
-            let p = a.dst.join(AMCL_POSES_FILE);
+            let p = a.dst.join(beaconloc_io::AMCL_POSES_FILE);
             beaconloc_io::write_poses(&p, &amcl).with_context(|| format!("writing {}", p.display()))?;
         }
         if let Some(meta) = meta {
@@ -168,12 +165,9 @@ pub fn run(a: ConvertArgs) -> Result<()> {
             extra.push((name.to_string(), std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?));
         }
     }
-    let amcl_path = a.src.join(AMCL_POSES_FILE);
-    let amcl = if amcl_path.exists() {
-        beaconloc_io::read_poses(&amcl_path).with_context(|| format!("reading {}", amcl_path.display()))?
-    } else {
-        Vec::new()
-    };
+    let amcl = beaconloc_io::read_scenario_amcl_poses(&a.src)
+        .with_context(|| format!("reading {}", a.src.join(beaconloc_io::AMCL_POSES_FILE).display()))?
+        .unwrap_or_default();
     write_scenario_mcap_with(&a.dst, &s, &a.topics(), &extra, &amcl).with_context(|| format!("writing {}", a.dst.display()))?;
     eprintln!(
         "wrote {}: {} advertisements, {} odometry, {} truth, {} laser sweeps, {} AMCL pose messages, attachments: {}",

@@ -52,7 +52,7 @@ pub use read::{
     read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_truth,
 };
 pub use report::LoadReport;
-pub use scans::{read_scans, write_scans, SCANS_FILE};
+pub use scans::{read_scans, read_scenario_amcl_poses, write_scans, AMCL_POSES_FILE, SCANS_FILE};
 pub use simconfig::{parse_sim_config, read_sim_config, SimFile};
 pub use simmeta::{read_sim_meta, write_sim_meta, BeaconTruthMeta, KidnapMeta, RoomMeta, SimMeta};
 pub use write::{format_f64, write_beacons, write_poses, write_scenario};

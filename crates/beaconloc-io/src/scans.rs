@@ -47,6 +47,28 @@ type Result<T> = std::result::Result<T, IoError>;
 /// The file name inside a scenario folder.
 pub const SCANS_FILE: &str = "scans.csv";
 
+/// A laser localizer's estimates inside a scenario folder (nav2 AMCL's
+/// `amcl_pose`, as `beaconloc convert` writes them from a bag), in the
+/// poses.csv format with method `amcl`.
+pub const AMCL_POSES_FILE: &str = "amcl_poses.csv";
+
+/// The laser localizer's estimates of a scenario folder
+/// (`dir/amcl_poses.csv`, read with [`crate::read_poses`], in file order),
+/// or `None` when the folder has none.
+///
+/// Requires nothing; a file that is present but invalid is an error naming
+/// file, line and column, never a silent `None`.
+///
+/// Reference: dataset-format.md, "Estimates written by a localizer"; nav2_amcl (`amcl_pose`).
+pub fn read_scenario_amcl_poses(dir: &Path) -> Result<Option<Vec<beaconloc::PoseEstimate>>> {
+    let path = dir.join(AMCL_POSES_FILE);
+    match std::fs::metadata(&path) {
+        Ok(_) => crate::read_poses(&path).map(Some),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(IoError::Io { path, source: e }),
+    }
+}
+
 /// Laser sweeps of `scans.csv` (see the module documentation), sorted by time.
 ///
 /// Requires columns `t,angle_min,angle_increment,range_min,range_max,ranges`

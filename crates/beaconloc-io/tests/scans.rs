@@ -212,3 +212,16 @@ fn the_scenario_map_is_optional_but_never_silently_broken() {
     let e = read_scenario_map(dir.path()).unwrap_err().to_string();
     assert!(e.contains("map.pgm"), "{e}");
 }
+
+#[test]
+fn amcl_poses_are_optional_and_read_as_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(beaconloc_io::read_scenario_amcl_poses(dir.path()).unwrap().is_none());
+    let p = dir.path().join("amcl_poses.csv");
+    fs::write(&p, "t,x,y,theta,method,var_x,var_y,cov_xy\n1,2,3,0.5,amcl,0.1,0.2,0\n").unwrap();
+    let poses = beaconloc_io::read_scenario_amcl_poses(dir.path()).unwrap().unwrap();
+    assert_eq!((poses.len(), poses[0].method.as_str(), poses[0].covariance.map(|c| c.yy)), (1, "amcl", Some(0.2)));
+    fs::write(&p, "t,x,y,theta,method,var_x,var_y,cov_xy\n1,2,3,0.5,amcl,-0.1,0.2,0\n").unwrap();
+    let e = beaconloc_io::read_scenario_amcl_poses(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("amcl_poses.csv line 2, column `var_x`"), "{e}");
+}
