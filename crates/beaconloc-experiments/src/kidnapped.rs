@@ -758,6 +758,18 @@ mod tests {
             let g = r.global_summary(m);
             println!("{:18} all {}/{} med {:?} succ {:?} after {:?} | same {}/{} else {}/{} | global {}/{} {:?} | false/h {:.2} err {:.3}", m.key(), s.recovered, s.n, s.median_s, s.median_success_s, s.error_after_m, a.recovered, a.n, b.recovered, b.n, g.recovered, g.n, g.median_s, r.false_per_hour(m), r.false_reinits.iter().find(|f| f.method == m).unwrap().mean_error_m);
         }
+        for tr in r.trials.iter().take(2) {
+            let ble = &tr.runs[2].0;
+            for (run, _) in &tr.runs {
+                for &t in &run.reinits {
+                    let near: Vec<String> = ble.errors.iter().filter(|e| (e.0 - t).abs() < 4.0).map(|e| format!("{:.1}:{:.2}", e.0, e.1)).collect();
+                    let p: Vec<String> = ble.poses.iter().filter(|e| (e.t_s - t).abs() < 2.0).map(|e| format!("({:.1},{:.1} s{:.2})", e.x_m, e.y_m, e.covariance.map(|c| c.xx.max(c.yy).sqrt()).unwrap_or(-1.0))).collect();
+                    println!("  {} reinit {t:.1}: ble err {near:?} poses {p:?}", run.method.key());
+                    let a: Vec<String> = tr.runs[0].0.errors.iter().filter(|e| (e.0 - t).abs() < 4.0).map(|e| format!("{:.1}:{:.2}", e.0, e.1)).collect();
+                    println!("     amcl err {a:?}");
+                }
+            }
+        }
         for tr in &r.trials {
             for (run, rec) in &tr.runs {
                 println!("seed {} {:?} {:18} rec {:?} reinits {:?} n {}", tr.seed, tr.destination, run.method.key(), rec.time_to_recover_s, run.reinits, run.poses.len());

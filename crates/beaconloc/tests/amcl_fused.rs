@@ -13,8 +13,7 @@ use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, Likel
 use beaconloc::laser::{LaserScan, LaserSpec};
 use beaconloc::locate::LocateConfig;
 use beaconloc::pf::BookOdometry;
-use beaconloc::{seeded_rng, Beacon, Cov2, OdomSample, PathLossModel, Point2, Pose2, RssiSample};
-use proptest::prelude::*;
+use beaconloc::{seeded_rng, Beacon, OdomSample, PathLossModel, Point2, Pose2, RssiSample};
 use rand_distr::{Distribution, Normal};
 
 const KIDNAP_S: f64 = 20.0;
