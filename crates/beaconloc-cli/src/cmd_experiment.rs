@@ -13,7 +13,7 @@ use crate::config::UsageError;
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// Experiment: rssi-variability (thesis 5.2), rssi-vs-distance (5.3),
-    /// filters (5.4), localization (5.5), or all.
+    /// filters (5.4), localization (5.5), kidnapped (5.6), or all.
     pub name: String,
     /// Report folder (created; files in it are overwritten).
     #[arg(long)]
@@ -22,6 +22,10 @@ pub struct ExperimentArgs {
     /// gives byte-identical files.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// A few seeds of the many-run experiments (kidnapped): a smoke test in
+    /// seconds, numbers too noisy to quote.
+    #[arg(long)]
+    pub quick: bool,
 }
 
 pub fn run(a: ExperimentArgs) -> Result<()> {
@@ -34,7 +38,8 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
     }
     let started = Instant::now();
     let mut t = Instant::now();
-    let outcomes = beaconloc_experiments::run_observed(&a.name, a.seed, &a.out, &mut |name, done| {
+    let scale = if a.quick { beaconloc_experiments::Scale::Quick } else { beaconloc_experiments::Scale::Full };
+    let outcomes = beaconloc_experiments::run_scaled_observed(&a.name, a.seed, &a.out, scale, &mut |name, done| {
         if done {
             eprintln!("{name}: done in {:.1} s", t.elapsed().as_secs_f64());
         } else {

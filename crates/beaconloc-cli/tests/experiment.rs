@@ -35,10 +35,10 @@ fn unknown_experiment_is_a_usage_error_listing_the_valid_ones() {
 #[test]
 fn all_links_every_experiment_from_the_top_report() {
     let d = tempfile::tempdir().unwrap();
-    let out = bin().args(["experiment", "all", "--out"]).arg(d.path()).output().unwrap();
+    let out = bin().args(["experiment", "all", "--quick", "--out"]).arg(d.path()).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let top = std::fs::read_to_string(d.path().join("report.md")).unwrap();
-    for n in ["rssi-variability", "rssi-vs-distance", "filters", "localization"] {
+    for n in ["rssi-variability", "rssi-vs-distance", "filters", "localization", "kidnapped"] {
         assert!(top.contains(&format!("]({n}/report.md)")), "{top}");
         assert!(d.path().join(n).join("report.md").is_file());
     }

@@ -36,7 +36,7 @@ use crate::kidnap_trials::{kidnap_trial, normal_drive, Destination, Trial};
 use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
 use crate::recovery::{errors_against, median_with_failures, recovery, Recovery};
 use crate::report::{self, fixed, md_table, num, Csv};
-use crate::{Error, Experiment, Outcome, Result};
+use crate::{Error, Experiment, Outcome, Result, Scale};
 
 /// The localizers compared, in report order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -344,9 +344,11 @@ pub struct Sizes {
 
 impl Sizes {
     /// What `beaconloc experiment kidnapped` runs: 20 kidnap trials per
-    /// destination, 10 global localizations, 10 drives of 6 minutes (one
-    /// hour in all).
-    pub const FULL: Sizes = Sizes { kidnap_seeds: 20, global_seeds: 10, drive_seeds: 10, drive_s: 360 };
+    /// destination, 10 global localizations, 6 normal drives of one round
+    /// trip through both rooms each (about 10 minutes: an hour in all).
+    pub const FULL: Sizes = Sizes { kidnap_seeds: 20, global_seeds: 10, drive_seeds: 6, drive_s: 360 };
+    /// `--quick`: one trial of each kind, a 2-minute drive.
+    pub const QUICK: Sizes = Sizes { kidnap_seeds: 1, global_seeds: 1, drive_seeds: 1, drive_s: 120 };
 }
 
 /// The methods' seed for trial `seed` (apart from the simulation's).
@@ -439,12 +441,12 @@ fn run_jobs(jobs: &[Job], threads: usize) -> Result<Vec<JobResult>> {
 /// Runs the experiment from `seed` with `sizes`, on as many threads as the
 /// machine has (the result does not depend on it).
 pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
-    let mut jobs = Vec::new();
+    // The long drives first, so the threads finish together.
+    let mut jobs: Vec<Job> = (0..sizes.drive_seeds).map(|k| Job::Drive(seed.wrapping_add(2000 + k), sizes.drive_s)).collect();
+    jobs.extend((0..sizes.global_seeds).map(|k| Job::Global(seed.wrapping_add(1000 + k))));
     for dest in [Destination::SameSpot, Destination::Elsewhere] {
         jobs.extend((0..sizes.kidnap_seeds).map(|k| Job::Kidnap(seed.wrapping_add(k), dest)));
     }
-    jobs.extend((0..sizes.global_seeds).map(|k| Job::Global(seed.wrapping_add(1000 + k))));
-    jobs.extend((0..sizes.drive_seeds).map(|k| Job::Drive(seed.wrapping_add(2000 + k), sizes.drive_s)));
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let mut trials = Vec::new();
     let mut global = Vec::new();
@@ -525,6 +527,21 @@ impl Kidnapped {
     pub fn summary(&self, method: MethodKey, dest: Option<Destination>) -> Summary {
         let i = MethodKey::ALL.iter().position(|&m| m == method).unwrap_or(0);
         summarize(method, self.trials.iter().filter(|t| dest.is_none_or(|d| t.destination == d)).map(|t| &t.runs[i].1))
+    }
+
+    /// Median times to recover of `a` and `b` over the trials both
+    /// recovered from, and how many those are.
+    pub fn paired(&self, a: MethodKey, b: MethodKey) -> (usize, Option<f64>, Option<f64>) {
+        let ia = MethodKey::ALL.iter().position(|&m| m == a).unwrap_or(0);
+        let ib = MethodKey::ALL.iter().position(|&m| m == b).unwrap_or(0);
+        let both: Vec<(f64, f64)> = self
+            .trials
+            .iter()
+            .filter_map(|t| Some((t.runs[ia].1.time_to_recover_s?, t.runs[ib].1.time_to_recover_s?)))
+            .collect();
+        let ta: Vec<Option<f64>> = both.iter().map(|p| Some(p.0)).collect();
+        let tb: Vec<Option<f64>> = both.iter().map(|p| Some(p.1)).collect();
+        (both.len(), median_with_failures(&ta), median_with_failures(&tb))
     }
 
     /// The global-localization summary of `method`.
@@ -690,7 +707,14 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
         (Some(_), None) => "unbounded (laser-only augmented MCL recovered in fewer than half the trials)".into(),
         _ => "-".into(),
     };
-    let _ = writeln!(md, "Fused vs laser-only augmented MCL, median time to recover: {speedup}.\n");
+    let _ = writeln!(md, "Fused vs laser-only augmented MCL, median time to recover over all trials: {speedup}.");
+    let (n_both, pf, pa) = r.paired(MethodKey::Fused, MethodKey::AmclRecovery);
+    let _ = writeln!(
+        md,
+        "Over the {n_both} trials both recovered from (augmented MCL's lucky ones: its uniform injection landed in the right room): fused {} s, augmented MCL {} s.\n",
+        opt(pf, 1),
+        opt(pa, 1)
+    );
     let _ = writeln!(md, "## Global localization from an unknown start\n");
     let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.global_summary(m))).collect();
     let _ = writeln!(md, "{}", md_table(&["method", "drives", "converged", "median time [s]", "median over successes [s]", "error after [m]"], &rows));
@@ -726,55 +750,14 @@ impl Experiment for KidnappedExperiment {
         Kidnapped::TITLE
     }
     fn run(&self, seed: u64, out_dir: &Path) -> Result<Outcome> {
-        write(&compute(seed, Sizes::FULL)?, out_dir)
+        self.run_scaled(seed, out_dir, Scale::Full)
+    }
+    fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
+        let sizes = match scale {
+            Scale::Full => Sizes::FULL,
+            Scale::Quick => Sizes::QUICK,
+        };
+        write(&compute(seed, sizes)?, out_dir)
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn probe_time() {
-        let trial = kidnap_trial(1, Destination::Elsewhere).unwrap();
-        for m in MethodKey::ALL {
-            let t0 = std::time::Instant::now();
-            let r = run_method(&trial, m, Start::Known, 5, None).unwrap();
-            println!("{:18} {:?} n {} reinits {:?}", m.key(), t0.elapsed(), r.poses.len(), r.reinits);
-        }
-        let t0 = std::time::Instant::now();
-        let _ = kidnap_trial(2, Destination::Elsewhere).unwrap();
-        println!("sim {:?}", t0.elapsed());
-    }
-
-    #[test]
-    fn probe() {
-        let t0 = std::time::Instant::now();
-        let r = compute(1, Sizes { kidnap_seeds: 4, global_seeds: 2, drive_seeds: 2, drive_s: 360 }).unwrap();
-        for m in MethodKey::ALL {
-            let s = r.summary(m, None);
-            let a = r.summary(m, Some(Destination::SameSpot));
-            let b = r.summary(m, Some(Destination::Elsewhere));
-            let g = r.global_summary(m);
-            println!("{:18} all {}/{} med {:?} succ {:?} after {:?} | same {}/{} else {}/{} | global {}/{} {:?} | false/h {:.2} err {:.3}", m.key(), s.recovered, s.n, s.median_s, s.median_success_s, s.error_after_m, a.recovered, a.n, b.recovered, b.n, g.recovered, g.n, g.median_s, r.false_per_hour(m), r.false_reinits.iter().find(|f| f.method == m).unwrap().mean_error_m);
-        }
-        for tr in r.trials.iter().take(2) {
-            let ble = &tr.runs[2].0;
-            for (run, _) in &tr.runs {
-                for &t in &run.reinits {
-                    let near: Vec<String> = ble.errors.iter().filter(|e| (e.0 - t).abs() < 4.0).map(|e| format!("{:.1}:{:.2}", e.0, e.1)).collect();
-                    let p: Vec<String> = ble.poses.iter().filter(|e| (e.t_s - t).abs() < 2.0).map(|e| format!("({:.1},{:.1} s{:.2})", e.x_m, e.y_m, e.covariance.map(|c| c.xx.max(c.yy).sqrt()).unwrap_or(-1.0))).collect();
-                    println!("  {} reinit {t:.1}: ble err {near:?} poses {p:?}", run.method.key());
-                    let a: Vec<String> = tr.runs[0].0.errors.iter().filter(|e| (e.0 - t).abs() < 4.0).map(|e| format!("{:.1}:{:.2}", e.0, e.1)).collect();
-                    println!("     amcl err {a:?}");
-                }
-            }
-        }
-        for tr in &r.trials {
-            for (run, rec) in &tr.runs {
-                println!("seed {} {:?} {:18} rec {:?} reinits {:?} n {}", tr.seed, tr.destination, run.method.key(), rec.time_to_recover_s, run.reinits, run.poses.len());
-            }
-        }
-        println!("elapsed {:?}", t0.elapsed());
-    }
-}

@@ -11,6 +11,7 @@
 //! | `rssi-vs-distance` | 5.3 | mean and spread per distance, fitted models, the flat region |
 //! | `filters` | 5.4 | the 1 m -> 2 m -> 1 m step through every RSSI filter |
 //! | `localization` | 5.5 | trilateration (fitted and hand-tuned models) and the particle filter at the 11 points |
+//! | `kidnapped` | 5.6 | laser AMCL, BLE, laser + BLE fused and an AMCL supervisor after a kidnapping between twin rooms |
 //!
 //! Experiments implement [`Experiment`] and are listed by [`registry`]; a
 //! new one is a type with that trait and one line there. The same seed
@@ -99,11 +100,33 @@ pub trait Experiment: Sync {
     fn title(&self) -> &'static str;
     /// Runs with `seed` and writes the report folder `out_dir` (created).
     fn run(&self, seed: u64, out_dir: &Path) -> Result<Outcome>;
+    /// [`Experiment::run`] at `scale`: experiments made of many runs do
+    /// fewer with [`Scale::Quick`]; the others ignore it.
+    fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
+        let _ = scale;
+        self.run(seed, out_dir)
+    }
+}
+
+/// How much of an experiment to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// Everything, as the reports in the README were made.
+    Full,
+    /// A few seeds of the experiments made of many runs: a smoke test of
+    /// the whole pipeline in seconds (numbers too noisy to quote).
+    Quick,
 }
 
 /// Every experiment, in the thesis's order.
 pub fn registry() -> Vec<&'static dyn Experiment> {
-    vec![&variability::RssiVariability, &distance::RssiVsDistance, &filters::Filters, &localization::LocalizationExperiment]
+    vec![
+        &variability::RssiVariability,
+        &distance::RssiVsDistance,
+        &filters::Filters,
+        &localization::LocalizationExperiment,
+        &kidnapped::KidnappedExperiment,
+    ]
 }
 
 /// The names `run` accepts: every experiment's, then `all`.
@@ -131,10 +154,15 @@ pub fn run(name: &str, seed: u64, out_dir: &Path) -> Result<Vec<Outcome>> {
 /// [`run`], calling `observer(name, finished)` before (`false`) and after
 /// (`true`) each experiment, for progress output.
 pub fn run_observed(name: &str, seed: u64, out_dir: &Path, observer: &mut dyn FnMut(&str, bool)) -> Result<Vec<Outcome>> {
+    run_scaled_observed(name, seed, out_dir, Scale::Full, observer)
+}
+
+/// [`run_observed`] at `scale`.
+pub fn run_scaled_observed(name: &str, seed: u64, out_dir: &Path, scale: Scale, observer: &mut dyn FnMut(&str, bool)) -> Result<Vec<Outcome>> {
     if name != "all" {
         let e = find(name)?;
         observer(e.name(), false);
-        let o = e.run(seed, out_dir)?;
+        let o = e.run_scaled(seed, out_dir, scale)?;
         observer(e.name(), true);
         return Ok(vec![o]);
     }
@@ -142,11 +170,14 @@ pub fn run_observed(name: &str, seed: u64, out_dir: &Path, observer: &mut dyn Fn
     let mut outcomes = Vec::new();
     for e in registry() {
         observer(e.name(), false);
-        outcomes.push(e.run(seed, &out_dir.join(e.name()))?);
+        outcomes.push(e.run_scaled(seed, &out_dir.join(e.name()), scale)?);
         observer(e.name(), true);
     }
     let mut md = String::new();
     let _ = writeln!(md, "# The thesis's chapter-5 experiments, simulated (seed {seed})\n");
+    if scale == Scale::Quick {
+        let _ = writeln!(md, "Quick run (`--quick`): a few seeds of the kidnapped-robot experiment, too few to quote.\n");
+    }
     let _ = writeln!(md, "Made by `beaconloc experiment all --seed {seed}`. Each folder holds its own report.md, the plots (PNG and SVG) and the CSV behind every plot.\n");
     for o in &outcomes {
         let _ = writeln!(md, "## [{}]({}/report.md)\n", o.title, o.name);

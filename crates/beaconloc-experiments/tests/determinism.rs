@@ -25,8 +25,9 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 fn same_seed_gives_byte_identical_files() {
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
-    let oa = beaconloc_experiments::run("all", 5, a.path()).unwrap();
-    beaconloc_experiments::run("all", 5, b.path()).unwrap();
+    let quick = beaconloc_experiments::Scale::Quick;
+    let oa = beaconloc_experiments::run_scaled_observed("all", 5, a.path(), quick, &mut |_, _| {}).unwrap();
+    beaconloc_experiments::run_scaled_observed("all", 5, b.path(), quick, &mut |_, _| {}).unwrap();
     let (fa, fb) = (files(a.path()), files(b.path()));
     assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
     for (name, bytes) in &fa {
