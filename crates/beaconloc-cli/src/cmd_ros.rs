@@ -44,6 +44,12 @@ pub struct RosArgs {
     /// Stop after this many seconds (live), or keep serving this long after a replay ends.
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Supervise a laser localizer (the `supervise` parameter): subscribe
+    /// `amcl_pose_topic` (default /amcl_pose) and publish /initialpose at the
+    /// node's BLE fix when they disagree beyond `supervisor_gate` for
+    /// `supervisor_hold_s` (README "AMCL supervisor").
+    #[arg(long)]
+    pub supervise: bool,
     /// Topics of a replayed bag, and --beacons (a beacons.csv, or a scenario
     /// folder whose calibration.csv and fingerprints.csv are used too; it
     /// overrides the `beacons_file` parameter).
@@ -76,10 +82,14 @@ pub fn run(a: RosArgs) -> Result<()> {
             }
         }
     }
-    let params = match &a.params {
+    let mut params = match &a.params {
         Some(p) => NodeParams::from_yaml_file(p).map_err(|e| usage(e.to_string()))?,
         None => NodeParams::default(),
     };
+    params.supervise |= a.supervise;
+    if params.supervise && a.no_dds {
+        return Err(usage("--supervise (or the `supervise` parameter) needs DDS for amcl_pose: drop --no-dds".into()));
+    }
     let settings = params.validate().map_err(|e| usage(e.to_string()))?;
 
     // Beacons: --beacons, the parameter, or the replayed data.
@@ -123,6 +133,10 @@ pub fn run(a: RosArgs) -> Result<()> {
         dds = Some(node);
         input = inp;
     }
+    let mut amcl = match (dds.as_mut(), &settings.supervisor) {
+        (Some(d), Some(_)) => Some(d.subscribe_amcl(&topics).context("subscribing amcl_pose")?),
+        _ => None,
+    };
     let mut mcap = match &a.record {
         Some(p) => Some(McapSink::create(p).with_context(|| format!("creating {}", p.display()))?),
         None => None,
@@ -137,6 +151,12 @@ pub fn run(a: RosArgs) -> Result<()> {
     }
     if let Some(f) = &fox {
         eprintln!("foxglove: ws://127.0.0.1:{}", f.port());
+    }
+    if let Some(c) = &settings.supervisor {
+        eprintln!(
+            "supervising {} (geometry_msgs/PoseWithCovarianceStamped): gate {}, hold {} s, cooldown {} s; re-initializations on {}",
+            topics.amcl_pose, c.gate, c.hold_s, c.cooldown_s, topics.initialpose
+        );
     }
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -162,6 +182,9 @@ pub fn run(a: RosArgs) -> Result<()> {
         sinks.push(f);
     }
     let mut node = Node::new(core, sinks);
+    if let Some(src) = amcl.as_mut() {
+        node = node.with_amcl_source(src);
+    }
     let duration = a.duration.map(Duration::from_secs_f64);
     match (&replay, input.as_mut()) {
         (Some(s), _) => {
@@ -179,6 +202,25 @@ pub fn run(a: RosArgs) -> Result<()> {
     }
     let st = node.core().stats().clone();
     let ls = node.core().locate_stats();
+    if let Some(sup) = node.core().supervisor() {
+        let v = sup.stats();
+        let k = &v.skipped;
+        eprintln!(
+            "supervisor: {} amcl_pose received ({} bad stamps), {} comparisons, {} above the gate, {} disagreement episodes, {} re-initializations; skipped {} non-finite, {} time backwards, {} singular covariance, {} stale, {} BLE too uncertain, {} before the first amcl_pose",
+            st.amcl_poses,
+            st.bad_amcl_poses,
+            v.comparisons,
+            v.disagreeing,
+            v.episodes,
+            v.reinits,
+            k.non_finite,
+            k.time_backwards,
+            k.singular_covariance,
+            k.stale,
+            k.ble_too_uncertain,
+            k.no_amcl_yet
+        );
+    }
     let report = node.into_report();
     eprintln!(
         "{} poses; received {} location_tag ({} unknown beacons, {} other group), {} odometry ({} unusable); {} samples dropped by the localizer",

@@ -293,3 +293,98 @@ fn recorded_node_bag_with_a_map_reads_identically_in_rosbags_and_mcap_ros2() {
         assert!(v["topics"][t]["count"].as_u64().unwrap_or(0) > 0, "{t} missing");
     }
 }
+
+/// The first `t_end_s` seconds of the example scenario, in a new folder.
+fn example_head(dir: &Path, t_end_s: f64) -> PathBuf {
+    let (mut s, _) = beaconloc_io::read_scenario(&example()).unwrap();
+    s.rssi.retain(|r| r.t_s <= t_end_s);
+    s.odom.retain(|o| o.t_s <= t_end_s);
+    s.truth.retain(|t| t.t_s <= t_end_s);
+    let out = dir.join("head");
+    beaconloc_io::write_scenario(&out, &s).unwrap();
+    out
+}
+
+fn stamp(p: &serde_json::Value) -> f64 {
+    p[0].as_f64().unwrap() + p[1].as_f64().unwrap() * 1e-9
+}
+
+/// Runs dds_peer.py --supervise MODE against `beaconloc ros --replay --supervise`.
+fn supervise_over_dds(py: &Path, mode: &str, scenario: &Path, params: &Path, dir: &Path) -> serde_json::Value {
+    let cyclone = dir.join("cyclonedds.xml");
+    std::fs::write(&cyclone, r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/dds_peer.py");
+    let out = Command::new("unshare")
+        .args(["-n", "sh", "-c", r#"ip link set lo up multicast on && ip route add 224.0.0.0/4 dev lo && exec "$0" "$@""#])
+        .arg(py)
+        .arg(&script)
+        .args(["--supervise", mode, env!("CARGO_BIN_EXE_beaconloc")])
+        .arg(scenario)
+        .arg(params)
+        .env("CYCLONEDDS_URI", format!("file://{}", cyclone.display()))
+        .env("ROS_DOMAIN_ID", "0")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["node_exit"], 0, "{}", v["node_stderr"]);
+    v
+}
+
+#[test]
+fn supervise_over_dds_reinitializes_a_far_amcl_once_and_an_agreeing_one_never() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = example_head(dir.path(), 60.0);
+    // Replayed 10x faster than recorded, the peer's amcl_pose (stamped with
+    // the last bl_pose it received) lags the node's clock by up to ~2
+    // recorded seconds: a wider max age than the live default of 1 s.
+    let params = dir.path().join("params.yaml");
+    std::fs::write(&params, "beacon_localization:\n  ros__parameters:\n    supervisor_max_age_s: 3.0\n").unwrap();
+
+    let v = supervise_over_dds(&py, "far", &scenario, &params, dir.path());
+    let log = v["node_stderr"].as_str().unwrap();
+    eprintln!("far: {} amcl_pose sent\n{log}", v["amcl_sent"]);
+    assert!(log.contains("supervising /amcl_pose"), "{log}");
+    let poses = v["poses"].as_array().unwrap();
+    let inits = v["initialposes"].as_array().unwrap();
+    assert!(poses.len() > 40, "{} poses", poses.len());
+    // One re-initialization: AMCL (the peer) takes it and agrees from then on.
+    assert_eq!(inits.len(), 1, "{log}");
+    assert!(log.contains(" 1 re-initializations"), "{log}");
+    let init = &inits[0];
+    let t = stamp(init);
+    // After the hold (3 s of recorded time) from the first comparable fix.
+    let t0 = stamp(&poses[0]);
+    assert!(t >= t0 + 3.0 && t <= t0 + 15.0, "initialpose at {t}, first bl_pose at {t0}");
+    // At the node's own BLE fix of that instant, with its covariance plus the 1 m floor.
+    let fix = poses.iter().find(|p| (stamp(p) - t).abs() < 1e-6).unwrap_or_else(|| panic!("no bl_pose at {t}"));
+    assert_eq!(init[2], "map");
+    assert_eq!((init[3].as_f64(), init[4].as_f64()), (fix[3].as_f64(), fix[4].as_f64()));
+    let (ci, cf) = (init[7].as_array().unwrap(), fix[7].as_array().unwrap());
+    let c = |a: &Vec<serde_json::Value>, i: usize| a[i].as_f64().unwrap();
+    assert!((c(ci, 0) - (c(cf, 0) + 1.0)).abs() < 1e-12 && (c(ci, 7) - (c(cf, 7) + 1.0)).abs() < 1e-12, "{ci:?} vs {cf:?}");
+    assert_eq!((c(ci, 1), c(ci, 6)), (c(cf, 1), c(cf, 1)));
+    // Yaw: AMCL's (the peer's identity quaternion) with pi^2/3, or the particles' own when tight.
+    let uniform = std::f64::consts::PI.powi(2) / 3.0;
+    if (c(ci, 35) - uniform).abs() < 1e-12 {
+        assert_eq!((init[5].as_f64(), init[6].as_f64()), (Some(0.0), Some(1.0)));
+    } else {
+        assert!(c(ci, 35) <= 0.09 && c(ci, 35) == c(cf, 35), "{ci:?}");
+    }
+
+    let v = supervise_over_dds(&py, "agree", &scenario, &params, dir.path());
+    let log = v["node_stderr"].as_str().unwrap();
+    eprintln!("agree: {} amcl_pose sent\n{log}", v["amcl_sent"]);
+    assert_eq!(v["initialposes"].as_array().unwrap().len(), 0, "{log}");
+    let line = log.lines().find(|l| l.starts_with("supervisor: ")).unwrap_or_else(|| panic!("no supervisor summary in {log}"));
+    let comparisons: usize = line.split(", ").find(|f| f.ends_with(" comparisons")).and_then(|f| f.split(' ').next()).unwrap().parse().unwrap();
+    assert!(comparisons > 20 && line.contains(" 0 re-initializations"), "{line}");
+}
+
+#[test]
+fn supervise_without_dds_is_a_usage_error() {
+    let out = bin().args(["ros", "--supervise", "--no-dds", "--replay"]).arg(example()).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs DDS"));
+}

@@ -28,11 +28,20 @@
 //!   filter only, at most [`MAX_CLOUD_POSES`]).
 //! - `distances/<filter>`: every beacon in range: filtered RSSI, range from
 //!   its model, range sigma (`sigma_db` through the model's slope), position.
+//! - `initialpose` (parameter `supervise`): the [`beaconloc::supervisor`]
+//!   compares each estimate (with bl_pose's covariance, and the particles'
+//!   heading variance) with the last `amcl_pose` and, when they disagree
+//!   beyond the gate for the hold time, re-initializes AMCL at the estimate:
+//!   covariance x, y, xy from the estimate (plus the sigma floor), yaw
+//!   variance `supervisor_yaw_variance` around AMCL's heading, or the
+//!   particles' heading and variance when that is at most 0.09 rad^2;
+//!   nav2_amcl's `handleInitialPose` reads entries 0, 1, 6, 7 and 35.
 
 use std::collections::HashMap;
 
 use beaconloc::locate::{resolve_models, LocateStats, Method};
 use beaconloc::online::OnlineLocator;
+use beaconloc::supervisor::{Reinit, Supervisor};
 use beaconloc::{Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistance, BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::builtin_interfaces::Time;
@@ -70,6 +79,11 @@ pub struct NodeStats {
     pub bad_odom: usize,
     /// Poses estimated.
     pub poses: usize,
+    /// `amcl_pose` messages received (supervisor on).
+    pub amcl_poses: usize,
+    /// ... with a stamp that is not a finite time (skipped; other bad
+    /// values are counted by the supervisor).
+    pub bad_amcl_poses: usize,
 }
 
 /// The node's state: the localizer and what the messages need.
@@ -84,6 +98,7 @@ pub struct NodeCore {
     odom: std::collections::VecDeque<OdomSample>,
     stats: NodeStats,
     map: Option<beaconloc_bag::msg::nav_msgs::OccupancyGrid>,
+    supervisor: Option<Supervisor>,
 }
 
 impl NodeCore {
@@ -98,6 +113,10 @@ impl NodeCore {
             resolve_models(s, settings.default_model, settings.calibrate).into_iter().map(|(m, _)| m).collect();
         let locator = OnlineLocator::new(&s.beacons, &models, &s.fingerprints, settings.method, &settings.config, with_odometry)?;
         let index = s.beacons.iter().enumerate().map(|(i, b)| (b.id.0.clone(), i)).collect();
+        let supervisor = match &settings.supervisor {
+            Some(c) => Some(Supervisor::new(c.clone())?),
+            None => None,
+        };
         Ok(NodeCore {
             settings,
             locator,
@@ -108,6 +127,7 @@ impl NodeCore {
             odom: Default::default(),
             stats: NodeStats::default(),
             map: None,
+            supervisor,
         })
     }
 
@@ -207,6 +227,61 @@ impl NodeCore {
         let n = out.len();
         self.locator.advance(now_s, out);
         self.stats.poses += out.len() - n;
+    }
+
+    /// The supervisor, when `supervise` is on (its counts, gate state).
+    pub fn supervisor(&self) -> Option<&Supervisor> {
+        self.supervisor.as_ref()
+    }
+
+    /// A received `amcl_pose`: its position, heading and x-y covariance
+    /// stored for the next comparison (ignored when `supervise` is off).
+    pub fn push_amcl_pose(&mut self, m: &PoseWithCovarianceStamped) {
+        let Some(sup) = self.supervisor.as_mut() else { return };
+        self.stats.amcl_poses += 1;
+        if m.header.stamp.nanosec >= 1_000_000_000 {
+            self.stats.bad_amcl_poses += 1;
+            return;
+        }
+        let p = &m.pose.pose;
+        let c = &m.pose.covariance;
+        sup.push_amcl_estimate(&PoseEstimate {
+            t_s: m.header.stamp.as_secs_f64(),
+            x_m: p.position.x,
+            y_m: p.position.y,
+            theta_rad: p.orientation.yaw(),
+            method: "amcl".into(),
+            covariance: Some(beaconloc::Cov2 { xx: c[0], yy: c[7], xy: c[1] }),
+        });
+    }
+
+    /// Gives an estimate of the node's to the supervisor, with the
+    /// covariance `bl_pose` reports; the `initialpose` message when the
+    /// supervisor fires (always `None` when `supervise` is off).
+    pub fn supervise(&mut self, e: &PoseEstimate) -> Option<PoseWithCovarianceStamped> {
+        self.supervisor.as_ref()?;
+        let msg = self.pose_msg(e);
+        let c = &msg.pose.covariance;
+        let cov = beaconloc::Cov2 { xx: c[0], yy: c[7], xy: c[1] };
+        let heading_var = match (e.theta_rad, self.settings.method) {
+            (Some(_), Method::ParticleFilter) => self.heading_variance(),
+            _ => None,
+        };
+        let pose = Pose2::new(e.x_m, e.y_m, e.theta_rad.unwrap_or(f64::NAN));
+        let r = self.supervisor.as_mut()?.push_ble_with_heading(e.t_s, pose, cov, heading_var)?;
+        Some(self.initialpose_msg(&r))
+    }
+
+    /// The `initialpose` message of a re-initialization (map frame, stamped
+    /// at the BLE fix; see the module docs for the covariance).
+    pub fn initialpose_msg(&self, r: &Reinit) -> PoseWithCovarianceStamped {
+        PoseWithCovarianceStamped {
+            header: self.header(r.t_s),
+            pose: PoseWithCovariance {
+                pose: Pose { position: Point { x: r.pose.x, y: r.pose.y, z: 0.0 }, orientation: Quaternion::from_yaw(r.pose.theta) },
+                covariance: r.covariance_6x6(),
+            },
+        }
     }
 
     fn header(&self, t_s: f64) -> Header {

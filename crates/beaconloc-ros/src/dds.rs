@@ -20,7 +20,7 @@ use beaconloc_bag::msg::visualization_msgs::MarkerArray;
 use beaconloc_bag::msg::RosMessage;
 
 use crate::error::{NodeError, Result};
-use crate::node::{Out, Sink, Source, TopicNames};
+use crate::node::{AmclSource, Out, Sink, Source, TopicNames};
 use crate::params::{Settings, NODE_NAME};
 
 fn dds<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
@@ -57,6 +57,7 @@ pub struct DdsNode {
     beacons: Publisher<BeaconMap>,
     map: Publisher<OccupancyGrid>,
     tag: Option<Publisher<LocationTag>>,
+    initialpose: Option<Publisher<PoseWithCovarianceStamped>>,
     // Declared last: dropped after the entities it owns.
     _context: Context,
 }
@@ -119,7 +120,21 @@ impl DdsNode {
         } else {
             (Some(publisher(&mut node, &topics.location_tag, reliable(100, Durability::Volatile))?), None)
         };
-        Ok((DdsNode { node, pose, particles, tf, tf_static, distances, markers, beacons, map, tag, _context: context }, input))
+        let initialpose = match settings.supervisor {
+            Some(_) => Some(publisher(&mut node, &topics.initialpose, reliable(10, Durability::Volatile))?),
+            None => None,
+        };
+        Ok((DdsNode { node, pose, particles, tf, tf_static, distances, markers, beacons, map, tag, initialpose, _context: context }, input))
+    }
+
+    /// Subscribes the supervised localizer's pose (`topics.amcl_pose`, best
+    /// effort so it matches nav2_amcl's reliable transient-local writer and
+    /// any other), for [`crate::node::Node::with_amcl_source`].
+    pub fn subscribe_amcl(&mut self, topics: &TopicNames) -> Result<DdsAmcl> {
+        let name = Name::parse(&topics.amcl_pose).map_err(dds(&topics.amcl_pose))?;
+        let t = self.node.create_topic(&name, type_name::<PoseWithCovarianceStamped>(), &best_effort(10)).map_err(dds(&topics.amcl_pose))?;
+        let sub = self.node.create_subscription::<PoseWithCovarianceStamped>(&t, None).map_err(dds(&topics.amcl_pose))?;
+        Ok(DdsAmcl { sub })
     }
 
     /// Waits until `bl_pose` has at least one matched subscriber or
@@ -152,6 +167,10 @@ impl Sink for DdsNode {
                 Some(p) => p.publish(m.clone()).map_err(|x| e(x.forget_data())),
                 None => Ok(()),
             },
+            Out::InitialPose(m) => match &self.initialpose {
+                Some(p) => p.publish((**m).clone()).map_err(|x| e(x.forget_data())),
+                None => Ok(()),
+            },
         }
     }
 }
@@ -164,6 +183,21 @@ impl Source for DdsInput {
         }
         while let Ok(Some((m, _))) = self.odom_in.take() {
             odom.push(m);
+        }
+        Ok(())
+    }
+}
+
+/// The `amcl_pose` subscription of a supervising node.
+pub struct DdsAmcl {
+    sub: Subscription<PoseWithCovarianceStamped>,
+}
+
+impl AmclSource for DdsAmcl {
+    fn poll_amcl(&mut self, poses: &mut Vec<PoseWithCovarianceStamped>) -> Result<()> {
+        // As for the inputs: a sample that does not decode is skipped by RustDDS.
+        while let Ok(Some((m, _))) = self.sub.take() {
+            poses.push(m);
         }
         Ok(())
     }

@@ -23,6 +23,8 @@
 //! | `<ns>/markers` | `visualization_msgs/MarkerArray` | reliable, transient local, keep last 1 |
 //! | `<ns>/beacons` | `beaconloc_msgs/BeaconMap` | reliable, transient local, keep last 1 |
 //! | `/map` | `nav_msgs/OccupancyGrid` (when there is a map.yaml) | reliable, transient local, keep last 1 |
+//! | `<amcl_pose_topic>` (default `/amcl_pose`; `supervise` on) | `geometry_msgs/PoseWithCovarianceStamped` | in: best effort, keep last 10 (matches nav2_amcl's reliable transient-local publisher) |
+//! | `<initialpose_topic>` (default `/initialpose`; `supervise` on) | `geometry_msgs/PoseWithCovarianceStamped` | reliable, volatile, keep last 10 (nav2_amcl subscribes with the system default: reliable, volatile) |
 //!
 //! `<ns>` is `/<robot>/beacon_localization`.
 
@@ -62,6 +64,8 @@ pub enum Out {
     Map(Box<OccupancyGrid>),
     /// `location_tag` (replay only: the node stands in for beacon_listener).
     Tag(LocationTag),
+    /// `initialpose` (supervisor: re-initialize AMCL at the BLE fix).
+    InitialPose(Box<PoseWithCovarianceStamped>),
 }
 
 impl Out {
@@ -76,6 +80,7 @@ impl Out {
             Out::Beacons(_) => BeaconMap::TYPE_NAME,
             Out::Map(_) => OccupancyGrid::TYPE_NAME,
             Out::Tag(_) => LocationTag::TYPE_NAME,
+            Out::InitialPose(_) => PoseWithCovarianceStamped::TYPE_NAME,
         }
     }
 
@@ -91,6 +96,7 @@ impl Out {
             Out::Beacons(_) => &t.beacons,
             Out::Map(_) => &t.map,
             Out::Tag(_) => &t.location_tag,
+            Out::InitialPose(_) => &t.initialpose,
         }
     }
 
@@ -106,6 +112,7 @@ impl Out {
             Out::Beacons(m) => encode(m)?,
             Out::Map(m) => encode(m.as_ref())?,
             Out::Tag(m) => encode(m)?,
+            Out::InitialPose(m) => encode(m.as_ref())?,
         })
     }
 }
@@ -133,6 +140,10 @@ pub struct TopicNames {
     pub map: String,
     /// The odometry topic.
     pub odom: String,
+    /// The supervised localizer's pose (`/amcl_pose`).
+    pub amcl_pose: String,
+    /// Re-initializations (`/initialpose`).
+    pub initialpose: String,
 }
 
 impl TopicNames {
@@ -150,6 +161,8 @@ impl TopicNames {
             location_tag: format!("{ns}/location_tag"),
             map: "/map".into(),
             odom: s.odom_topic.clone(),
+            amcl_pose: s.amcl_pose_topic.clone(),
+            initialpose: s.initialpose_topic.clone(),
         }
     }
 }
@@ -201,6 +214,7 @@ fn stamp_ns(out: &Out) -> u64 {
         Out::Beacons(m) => m.header.stamp,
         Out::Map(m) => m.header.stamp,
         Out::Tag(m) => m.header.stamp,
+        Out::InitialPose(m) => m.header.stamp,
     };
     u64::try_from(t.as_nanos()).unwrap_or(0)
 }
@@ -215,6 +229,13 @@ impl Sink for McapSink {
 pub trait Source {
     /// Appends the advertisements and odometry received since the last call.
     fn poll(&mut self, tags: &mut Vec<LocationTag>, odom: &mut Vec<Odometry>) -> Result<()>;
+}
+
+/// The supervised localizer's poses (`amcl_pose`), live in replay and
+/// live runs alike. One required method.
+pub trait AmclSource {
+    /// Appends the poses received since the last call.
+    fn poll_amcl(&mut self, poses: &mut Vec<PoseWithCovarianceStamped>) -> Result<()>;
 }
 
 /// What a run did.
@@ -232,13 +253,32 @@ pub struct Node<'a> {
     topics: TopicNames,
     sinks: Vec<&'a mut dyn Sink>,
     report: RunReport,
+    amcl: Option<&'a mut dyn AmclSource>,
+    amcl_buf: Vec<PoseWithCovarianceStamped>,
 }
 
 impl<'a> Node<'a> {
     /// A node publishing to `sinks`.
     pub fn new(core: NodeCore, sinks: Vec<&'a mut dyn Sink>) -> Node<'a> {
         let topics = TopicNames::new(core.settings());
-        Node { core, topics, sinks, report: RunReport::default() }
+        Node { core, topics, sinks, report: RunReport::default(), amcl: None, amcl_buf: Vec::new() }
+    }
+
+    /// Reads `amcl_pose` from `source` during the run, for the supervisor
+    /// (which the `supervise` parameter turns on).
+    pub fn with_amcl_source(mut self, source: &'a mut dyn AmclSource) -> Node<'a> {
+        self.amcl = Some(source);
+        self
+    }
+
+    fn poll_amcl(&mut self) -> Result<()> {
+        if let Some(src) = self.amcl.as_mut() {
+            src.poll_amcl(&mut self.amcl_buf)?;
+            for m in self.amcl_buf.drain(..) {
+                self.core.push_amcl_pose(&m);
+            }
+        }
+        Ok(())
     }
 
     /// The core.
@@ -288,6 +328,9 @@ impl<'a> Node<'a> {
             if let Some(cloud) = self.core.particles_msg(e.t_s) {
                 self.send(Out::Particles(cloud))?;
             }
+            if let Some(init) = self.core.supervise(&e) {
+                self.send(Out::InitialPose(Box::new(init)))?;
+            }
             self.report.poses.push(e);
         }
         Ok(())
@@ -334,6 +377,7 @@ impl<'a> Node<'a> {
                 Ev::Odom(o) => o.t_s,
             };
             pace(t);
+            self.poll_amcl()?;
             if speed > 0.0 && last_static.elapsed() >= Duration::from_secs(2) {
                 // For late subscribers of volatile transports (Foxglove).
                 last_static = Instant::now();
@@ -375,6 +419,7 @@ impl<'a> Node<'a> {
         let mut est = Vec::new();
         while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
             source.poll(&mut tags, &mut odom)?;
+            self.poll_amcl()?;
             // Within a batch, in time order, advertisements before odometry at equal stamps (as offline).
             enum Ev {
                 Tag(LocationTag),

@@ -22,6 +22,7 @@ use serde::Deserialize;
 use beaconloc::filter::FilterSpec;
 use beaconloc::locate::{Calibrate, LikelihoodChoice, LocateConfig, Method, MotionChoice};
 use beaconloc::pf::{EstimateKind, ResamplerKind};
+use beaconloc::supervisor::SupervisorConfig;
 use beaconloc::PathLossModel;
 
 use crate::error::{NodeError, Result};
@@ -98,6 +99,28 @@ pub struct NodeParams {
     /// Publish map -> odom (or map -> base_link) on `/tf`; false when
     /// another node (robot_localization's EKF) owns that transform.
     pub publish_tf: bool,
+    /// Supervise a laser localizer: subscribe `amcl_pose_topic` and publish
+    /// `initialpose_topic` at the node's own BLE fix when they disagree
+    /// (see [`beaconloc::supervisor`]).
+    pub supervise: bool,
+    /// The supervised localizer's pose (nav2_amcl's `amcl_pose`), relative to `/<robot>` unless absolute.
+    pub amcl_pose_topic: String,
+    /// Where re-initializations go (nav2_amcl's `initialpose`), relative to `/<robot>` unless absolute.
+    pub initialpose_topic: String,
+    /// Supervisor: Mahalanobis gate over (x, y), both covariances summed.
+    pub supervisor_gate: f64,
+    /// Supervisor: seconds of disagreement before a re-initialization.
+    pub supervisor_hold_s: f64,
+    /// Supervisor: seconds without another re-initialization after one.
+    pub supervisor_cooldown_s: f64,
+    /// Supervisor: BLE fixes with a larger position std are not acted on, m.
+    pub supervisor_max_ble_sigma_m: f64,
+    /// Supervisor: a BLE fix and an `amcl_pose` further apart in time are not compared, s.
+    pub supervisor_max_age_s: f64,
+    /// Supervisor: added in quadrature to the BLE fix's position std, m.
+    pub supervisor_ble_sigma_floor_m: f64,
+    /// Supervisor: yaw variance of a re-initialization keeping AMCL's heading, rad^2.
+    pub supervisor_yaw_variance: f64,
 }
 
 impl Default for NodeParams {
@@ -134,6 +157,16 @@ impl Default for NodeParams {
             fallback_sigma_m: 1.0,
             map_file: String::new(),
             publish_tf: true,
+            supervise: false,
+            amcl_pose_topic: "/amcl_pose".into(),
+            initialpose_topic: "/initialpose".into(),
+            supervisor_gate: SupervisorConfig::default().gate,
+            supervisor_hold_s: SupervisorConfig::default().hold_s,
+            supervisor_cooldown_s: SupervisorConfig::default().cooldown_s,
+            supervisor_max_ble_sigma_m: SupervisorConfig::default().max_ble_sigma_m,
+            supervisor_max_age_s: SupervisorConfig::default().max_age_s,
+            supervisor_ble_sigma_floor_m: SupervisorConfig::default().ble_sigma_floor_m,
+            supervisor_yaw_variance: SupervisorConfig::default().yaw_variance_rad2,
         }
     }
 }
@@ -157,6 +190,12 @@ pub struct Settings {
     pub odom_topic: String,
     /// Group filter (None: all).
     pub group_id: Option<u32>,
+    /// The supervisor's configuration, when `supervise` is on.
+    pub supervisor: Option<SupervisorConfig>,
+    /// Absolute `amcl_pose` topic.
+    pub amcl_pose_topic: String,
+    /// Absolute `initialpose` topic.
+    pub initialpose_topic: String,
 }
 
 fn bad(name: &'static str, value: impl std::fmt::Display, why: impl Into<String>) -> NodeError {
@@ -234,16 +273,51 @@ impl NodeParams {
         } else {
             return Err(bad("robot", &self.robot, "a ROS name: letters, digits, `_`, not starting with a digit"));
         };
-        let odom_topic = if self.odom_topic.starts_with('/') {
-            self.odom_topic.clone()
-        } else if self.robot.is_empty() {
-            format!("/{}", self.odom_topic)
-        } else {
-            format!("/{}/{}", self.robot.trim_matches('/'), self.odom_topic)
+        let absolute = |name: &'static str, topic: &str| -> Result<String> {
+            let t = if topic.starts_with('/') {
+                topic.to_string()
+            } else if self.robot.is_empty() {
+                format!("/{topic}")
+            } else {
+                format!("/{}/{topic}", self.robot.trim_matches('/'))
+            };
+            if is_ros_name(t.trim_start_matches('/')) {
+                Ok(t)
+            } else {
+                Err(bad(name, topic, "a ROS topic name"))
+            }
         };
-        if !is_ros_name(odom_topic.trim_start_matches('/')) {
-            return Err(bad("odom_topic", &self.odom_topic, "a ROS topic name"));
+        let odom_topic = absolute("odom_topic", &self.odom_topic)?;
+        let amcl_pose_topic = absolute("amcl_pose_topic", &self.amcl_pose_topic)?;
+        let initialpose_topic = absolute("initialpose_topic", &self.initialpose_topic)?;
+        let supervisor_config = SupervisorConfig {
+            gate: self.supervisor_gate,
+            hold_s: self.supervisor_hold_s,
+            cooldown_s: self.supervisor_cooldown_s,
+            max_ble_sigma_m: self.supervisor_max_ble_sigma_m,
+            max_age_s: self.supervisor_max_age_s,
+            ble_sigma_floor_m: self.supervisor_ble_sigma_floor_m,
+            yaw_variance_rad2: self.supervisor_yaw_variance,
+            ..SupervisorConfig::default()
+        };
+        if let Err(e) = supervisor_config.validate() {
+            // The core names its field (`gate`, `hold_s`, ...); say which parameter that is.
+            let field = match &e {
+                beaconloc::Error::InvalidParameter { name, .. } | beaconloc::Error::NonFinite(name) => *name,
+                _ => "",
+            };
+            let (name, value) = match field {
+                "gate" => ("supervisor_gate", self.supervisor_gate),
+                "hold_s" => ("supervisor_hold_s", self.supervisor_hold_s),
+                "cooldown_s" => ("supervisor_cooldown_s", self.supervisor_cooldown_s),
+                "max_ble_sigma_m" => ("supervisor_max_ble_sigma_m", self.supervisor_max_ble_sigma_m),
+                "max_age_s" => ("supervisor_max_age_s", self.supervisor_max_age_s),
+                "ble_sigma_floor_m" => ("supervisor_ble_sigma_floor_m", self.supervisor_ble_sigma_floor_m),
+                _ => ("supervisor_yaw_variance", self.supervisor_yaw_variance),
+            };
+            return Err(bad(name, value, e.to_string()));
         }
+        let supervisor = self.supervise.then_some(supervisor_config);
         let group_id = match self.group_id {
             0 => None,
             g if (1..=u32::MAX as i64).contains(&g) => Some(g as u32),
@@ -312,7 +386,19 @@ impl NodeParams {
         config.pf.estimate = estimate;
         config.pf.seed = self.seed as u64;
         config.validate().map_err(|e| bad("(pipeline)", "", e.to_string()))?;
-        Ok(Settings { params: self.clone(), method, config, calibrate, default_model, namespace, odom_topic, group_id })
+        Ok(Settings {
+            params: self.clone(),
+            method,
+            config,
+            calibrate,
+            default_model,
+            namespace,
+            odom_topic,
+            group_id,
+            supervisor,
+            amcl_pose_topic,
+            initialpose_topic,
+        })
     }
 }
 
@@ -360,6 +446,20 @@ mod tests {
     }
 
     #[test]
+    fn supervisor_parameters() {
+        let s = NodeParams::default().validate().unwrap();
+        assert_eq!((s.supervisor.as_ref(), s.amcl_pose_topic.as_str(), s.initialpose_topic.as_str()), (None, "/amcl_pose", "/initialpose"));
+        let p = NodeParams::from_yaml(
+            "beacon_localization:\n  ros__parameters:\n    robot: r1\n    supervise: true\n    amcl_pose_topic: amcl_pose\n    supervisor_hold_s: 5.0\n",
+        )
+        .unwrap();
+        let s = p.validate().unwrap();
+        let c = s.supervisor.unwrap();
+        assert_eq!((c.hold_s, c.gate, c.cooldown_s), (5.0, 3.0, 10.0));
+        assert_eq!((s.amcl_pose_topic.as_str(), s.initialpose_topic.as_str()), ("/r1/amcl_pose", "/initialpose"));
+    }
+
+    #[test]
     fn errors_name_the_parameter() {
         let e = NodeParams::from_yaml("/**:\n  ros__parameters:\n    partcles: 5\n").unwrap_err().to_string();
         assert!(e.contains("unknown field `partcles`"), "{e}");
@@ -378,6 +478,10 @@ mod tests {
             ("motion: fast", "motion"),
             ("path_loss_exponent: -2.0", "path_loss_exponent"),
             ("period_s: .nan", "period_s"),
+            ("supervisor_gate: -1.0", "supervisor_gate"),
+            ("supervisor_hold_s: .nan", "supervisor_hold_s"),
+            ("supervisor_yaw_variance: 0.0", "supervisor_yaw_variance"),
+            ("amcl_pose_topic: 'a b'", "amcl_pose_topic"),
         ] {
             let p = NodeParams::from_yaml(&format!("beacon_localization:\n  ros__parameters:\n    {yaml}\n")).unwrap();
             let e = p.validate().unwrap_err().to_string();

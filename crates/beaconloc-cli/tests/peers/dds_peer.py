@@ -9,6 +9,11 @@ and prints it as JSON.
 
 usage: dds_peer.py BEACONLOC PARAMS.yaml BEACONS.csv
        dds_peer.py --replay BEACONLOC SCENARIO   (subscribe bl_pose while the node replays SCENARIO)
+       dds_peer.py --supervise far|agree BEACONLOC SCENARIO PARAMS.yaml
+           (stand in for nav2_amcl while the node replays SCENARIO with --supervise:
+           publish amcl_pose stamped like the node's latest bl_pose, 10 m away from
+           it (far) until an /initialpose arrives and at it afterwards, or at it from
+           the start (agree); collect bl_pose and /initialpose)
 """
 import json
 import math
@@ -170,9 +175,54 @@ def replay(exe, scenario):
                       "poses": [[p.header.stamp.sec, p.header.stamp.nanosec, p.pose.pose.position.x, p.pose.pose.position.y] for p in poses if isinstance(p, PoseWithCovarianceStamped)]}))
 
 
+def supervise(mode, exe, scenario, params):
+    dp = DomainParticipant(0)
+    rq = Qos(RELIABLE, Policy.History.KeepLast(5000), XCDR1)
+    pose_r = DataReader(dp, Topic(dp, "rt/beacon_localization/bl_pose", PoseWithCovarianceStamped), qos=rq)
+    init_r = DataReader(dp, Topic(dp, "rt/initialpose", PoseWithCovarianceStamped), qos=rq)
+    # nav2_amcl publishes amcl_pose reliable, transient local, keep last 1.
+    amcl_w = DataWriter(dp, Topic(dp, "rt/amcl_pose", PoseWithCovarianceStamped),
+                        qos=Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(1), XCDR1))
+    node = subprocess.Popen([exe, "ros", "--replay", scenario, "--supervise", "--params", params, "--speed", "10",
+                             "--wait-subscribers", "30", "--duration", "1"], stderr=subprocess.PIPE, text=True)
+    # The node waits for the bl_pose reader; wait for it to read amcl_pose too.
+    deadline = time.time() + 30
+    while time.time() < deadline and not amcl_w.get_matched_subscriptions():
+        time.sleep(0.02)
+    poses, inits, amcl_sent = [], [], 0
+    cov = [0.0] * 36
+    cov[0] = cov[7] = 0.0025
+    cov[35] = 0.01
+    while node.poll() is None:
+        poses.extend(p for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
+        inits.extend(p for p in init_r.take(N=100) if isinstance(p, PoseWithCovarianceStamped))
+        if poses:
+            last = poses[-1]
+            off = 10.0 if mode == "far" and not inits else 0.0
+            amcl_w.write(PoseWithCovarianceStamped(
+                header=Header(stamp=last.header.stamp, frame_id="map"),
+                pose=PoseWithCovariance(pose=Pose(position=Point(x=last.pose.pose.position.x + off, y=last.pose.pose.position.y, z=0.0),
+                                                  orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov)))
+            amcl_sent += 1
+        time.sleep(0.02)
+    time.sleep(0.3)
+    poses.extend(p for p in pose_r.take(N=5000) if isinstance(p, PoseWithCovarianceStamped))
+    inits.extend(p for p in init_r.take(N=100) if isinstance(p, PoseWithCovarianceStamped))
+    err = node.stderr.read()
+
+    def pwc(p):
+        return [p.header.stamp.sec, p.header.stamp.nanosec, p.header.frame_id, p.pose.pose.position.x, p.pose.pose.position.y,
+                p.pose.pose.orientation.z, p.pose.pose.orientation.w, list(p.pose.covariance)]
+
+    print(json.dumps({"node_exit": node.returncode, "node_stderr": err, "amcl_sent": amcl_sent,
+                      "poses": [pwc(p) for p in poses], "initialposes": [pwc(p) for p in inits]}))
+
+
 def main():
     if sys.argv[1] == "--replay":
         return replay(sys.argv[2], sys.argv[3])
+    if sys.argv[1] == "--supervise":
+        return supervise(*sys.argv[2:6])
     exe, params, beacons = sys.argv[1:4]
     node = subprocess.Popen([exe, "ros", "--params", params, "--beacons", beacons, "--duration", "30"],
                             stderr=subprocess.PIPE, text=True)
