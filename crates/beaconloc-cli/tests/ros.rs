@@ -356,6 +356,7 @@ fn supervise_over_dds_reinitializes_a_far_amcl_once_and_an_agreeing_one_never() 
     let t = stamp(init);
     // After the hold (3 s of recorded time) from the first comparable fix.
     let t0 = stamp(&poses[0]);
+    eprintln!("initialpose at t = {t:.3} s, first bl_pose at {t0:.3} s");
     assert!(t >= t0 + 3.0 && t <= t0 + 15.0, "initialpose at {t}, first bl_pose at {t0}");
     // At the node's own BLE fix of that instant, with its covariance plus the 1 m floor.
     let fix = poses.iter().find(|p| (stamp(p) - t).abs() < 1e-6).unwrap_or_else(|| panic!("no bl_pose at {t}"));
