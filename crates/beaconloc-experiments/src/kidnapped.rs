@@ -344,10 +344,12 @@ pub struct Sizes {
 
 impl Sizes {
     /// What `beaconloc experiment kidnapped` runs: 20 kidnap trials per
-    /// destination, 10 global localizations, 6 normal drives of one round
-    /// trip through both rooms each (about 10 minutes: an hour in all).
+    /// destination, 10 global localizations, 6 normal drives of at least 6
+    /// minutes (two round trips through both rooms, about 10 minutes each:
+    /// an hour in all).
     pub const FULL: Sizes = Sizes { kidnap_seeds: 20, global_seeds: 10, drive_seeds: 6, drive_s: 360 };
-    /// `--quick`: one trial of each kind, a 2-minute drive.
+    /// `--quick`: one trial of each kind, one drive of one round trip (about
+    /// 5 minutes).
     pub const QUICK: Sizes = Sizes { kidnap_seeds: 1, global_seeds: 1, drive_seeds: 1, drive_s: 120 };
 }
 
@@ -761,3 +763,45 @@ impl Experiment for KidnappedExperiment {
     }
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The point of the experiment, on one seed of each kind: after the
+    /// kidnapping to the same spot the laser alone never notices, fused and
+    /// supervised recover; nothing re-initializes on a normal drive with a
+    /// known start (seed 1, `--quick` sizes).
+    #[test]
+    fn fused_and_supervised_recover_where_the_laser_alone_does_not() {
+        let r = compute(1, Sizes::QUICK).unwrap();
+        assert_eq!(r.trials.len(), 2);
+        let same = r.trials.iter().find(|t| t.destination == Destination::SameSpot).unwrap();
+        let rec = |t: &TrialResult, m: MethodKey| t.runs[MethodKey::ALL.iter().position(|&k| k == m).unwrap()].1;
+        assert_eq!(rec(same, MethodKey::Amcl).recovered_at_s, None);
+        assert_eq!(rec(same, MethodKey::AmclRecovery).recovered_at_s, None, "a laser sees nothing change");
+        for t in &r.trials {
+            for m in [MethodKey::Fused, MethodKey::Supervised] {
+                let s = rec(t, m);
+                assert!(s.time_to_recover_s.is_some_and(|x| x < 30.0), "{:?} {}: {s:?}", t.destination, m.key());
+                assert!(s.error_after_m.unwrap() < 0.1);
+            }
+        }
+        for f in &r.false_reinits {
+            assert_eq!(f.count, 0, "{}", f.method.key());
+            assert!(f.hours > 0.05, "one round trip: about 5 minutes");
+        }
+        // Laser localization is centimetres when right; BLE alone is not.
+        let err = |m: MethodKey| r.false_reinits.iter().find(|f| f.method == m).unwrap().mean_error_m;
+        assert!(err(MethodKey::Fused) < 0.1 && err(MethodKey::BlePf) > 0.2);
+    }
+
+    #[test]
+    fn recovery_events_are_merged() {
+        let mut v = Vec::new();
+        for t in [1.0, 2.0, 6.5, 20.0] {
+            push_event(&mut v, t);
+        }
+        assert_eq!(v, [1.0, 6.5, 20.0]);
+    }
+}
