@@ -136,7 +136,7 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     let from = Provenance { name: &name, preset: preset.as_deref(), seed: a.seed, description: description.as_deref() };
     write(&out, &s, &cfg, &truth, &from)?;
     eprintln!(
-        "wrote {}: {} beacons, {} of {} advertisements received, {} truth rows, {} odometry rows, {} calibration rows, {} fingerprint rows{}",
+        "wrote {}: {} beacons, {} of {} advertisements received, {} truth rows, {} odometry rows, {} calibration rows, {} fingerprint rows{}{}",
         out.display(),
         s.beacons.len(),
         truth.received,
@@ -145,6 +145,7 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
         s.odom.len(),
         s.calibration.len(),
         s.fingerprints.len(),
+        if s.scans.is_empty() { String::new() } else { format!(", {} laser sweeps and map.yaml", s.scans.len()) },
         if truth.kidnaps.is_empty() {
             String::new()
         } else {
