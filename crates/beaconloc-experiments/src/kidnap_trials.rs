@@ -96,6 +96,20 @@ pub fn kidnap_trial(seed: u64, dest: Destination) -> Result<Trial> {
     run(seed, cfg)
 }
 
+/// The room-row trial of `seed`: [`sim::room_row`] (four look-alike rooms;
+/// the robot tours room 1 and room 2 and is carried from room 2 to room 4)
+/// with the kidnapping taken to `dest` in room 4.
+pub fn row_trial(seed: u64, dest: Destination) -> Result<Trial> {
+    let mut cfg = sim::room_row()?;
+    let k = cfg.route.kidnaps[0];
+    let to = match dest {
+        Destination::SameSpot => k.to,
+        Destination::Elsewhere => free_pose_in_room(&cfg.map_grid()?, 3, 0.45, &mut trial_rng(seed))?,
+    };
+    cfg.route.kidnaps = vec![Kidnap { t_s: k.t_s, to }];
+    run(seed, cfg)
+}
+
 /// The tour of room `k`'s six points, then out through its door into the
 /// corridor and in through room `next`'s door.
 fn tour_and_cross(k: usize, next: usize) -> Vec<(f64, f64)> {

@@ -32,7 +32,7 @@ use beaconloc::pf::BookOdometry;
 use beaconloc::supervisor::{Supervisor, SupervisorConfig};
 use beaconloc::{OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 
-use crate::kidnap_trials::{kidnap_trial, normal_drive, Destination, Trial};
+use crate::kidnap_trials::{kidnap_trial, normal_drive, row_trial, Destination, Trial};
 use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
 use crate::recovery::{errors_against, median_with_failures, recovery, Recovery};
 use crate::report::{self, fixed, md_table, num, Csv};
@@ -284,6 +284,8 @@ pub fn run_method(trial: &Trial, method: MethodKey, start: Start, seed: u64, ble
 /// One kidnap trial scored for every method.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialResult {
+    /// The building: `kidnap-twins` or `room-row`.
+    pub building: &'static str,
     /// The simulation seed.
     pub seed: u64,
     /// Where the robot was taken.
@@ -338,6 +340,8 @@ pub struct Sizes {
     pub global_seeds: u64,
     /// Normal drives.
     pub drive_seeds: u64,
+    /// Room-row trials (four look-alike rooms) per destination.
+    pub row_seeds: u64,
     /// Length of each normal drive, s.
     pub drive_s: u64,
 }
@@ -347,10 +351,10 @@ impl Sizes {
     /// destination, 10 global localizations, 6 normal drives of at least 6
     /// minutes (two round trips through both rooms, about 10 minutes each:
     /// an hour in all).
-    pub const FULL: Sizes = Sizes { kidnap_seeds: 20, global_seeds: 10, drive_seeds: 6, drive_s: 360 };
+    pub const FULL: Sizes = Sizes { kidnap_seeds: 20, global_seeds: 10, drive_seeds: 6, drive_s: 360, row_seeds: 5 };
     /// `--quick`: one trial of each kind, one drive of one round trip (about
     /// 5 minutes).
-    pub const QUICK: Sizes = Sizes { kidnap_seeds: 1, global_seeds: 1, drive_seeds: 1, drive_s: 120 };
+    pub const QUICK: Sizes = Sizes { kidnap_seeds: 1, global_seeds: 1, drive_seeds: 1, drive_s: 120, row_seeds: 0 };
 }
 
 /// The methods' seed for trial `seed` (apart from the simulation's).
@@ -372,6 +376,7 @@ fn run_all(trial: &Trial, start: Start, seed: u64) -> Result<Vec<Run>> {
 #[derive(Debug, Clone, Copy)]
 enum Job {
     Kidnap(u64, Destination),
+    Row(u64, Destination),
     Global(u64),
     Drive(u64, u64),
 }
@@ -384,8 +389,11 @@ enum JobResult {
 
 fn run_job(job: Job) -> Result<JobResult> {
     Ok(match job {
-        Job::Kidnap(ts, dest) => {
-            let trial = kidnap_trial(ts, dest)?;
+        Job::Kidnap(ts, dest) | Job::Row(ts, dest) => {
+            let (building, trial) = match job {
+                Job::Row(..) => ("room-row", row_trial(ts, dest)?),
+                _ => ("kidnap-twins", kidnap_trial(ts, dest)?),
+            };
             let kid = trial.kidnap.ok_or_else(|| Error::NotEnoughData("the trial has no kidnapping".into()))?;
             let runs = run_all(&trial, Start::Known, method_seed(ts))?
                 .into_iter()
@@ -394,7 +402,7 @@ fn run_job(job: Job) -> Result<JobResult> {
                     (run, rec)
                 })
                 .collect();
-            JobResult::Kidnap(TrialResult { seed: ts, destination: dest, t_kidnap_s: kid.t_s, runs })
+            JobResult::Kidnap(TrialResult { building, seed: ts, destination: dest, t_kidnap_s: kid.t_s, runs })
         }
         Job::Global(ts) => {
             let trial = normal_drive(ts, 180.0)?;
@@ -445,6 +453,9 @@ fn run_jobs(jobs: &[Job], threads: usize) -> Result<Vec<JobResult>> {
 pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
     // The long drives first, so the threads finish together.
     let mut jobs: Vec<Job> = (0..sizes.drive_seeds).map(|k| Job::Drive(seed.wrapping_add(2000 + k), sizes.drive_s)).collect();
+    for dest in [Destination::SameSpot, Destination::Elsewhere] {
+        jobs.extend((0..sizes.row_seeds).map(|k| Job::Row(seed.wrapping_add(3000 + k), dest)));
+    }
     jobs.extend((0..sizes.global_seeds).map(|k| Job::Global(seed.wrapping_add(1000 + k))));
     for dest in [Destination::SameSpot, Destination::Elsewhere] {
         jobs.extend((0..sizes.kidnap_seeds).map(|k| Job::Kidnap(seed.wrapping_add(k), dest)));
@@ -525,10 +536,19 @@ impl Kidnapped {
     /// Title.
     pub const TITLE: &'static str = "5.6 The kidnapped robot: laser AMCL, BLE, fused, and a supervisor";
 
-    /// The kidnap summary of `method` over trials with `dest` (`None`: all).
+    /// The kidnap summary of `method` over the twin-room trials with `dest`
+    /// (`None`: all).
     pub fn summary(&self, method: MethodKey, dest: Option<Destination>) -> Summary {
+        self.summary_in("kidnap-twins", method, dest)
+    }
+
+    /// [`Kidnapped::summary`] over the trials in `building`.
+    pub fn summary_in(&self, building: &str, method: MethodKey, dest: Option<Destination>) -> Summary {
         let i = MethodKey::ALL.iter().position(|&m| m == method).unwrap_or(0);
-        summarize(method, self.trials.iter().filter(|t| dest.is_none_or(|d| t.destination == d)).map(|t| &t.runs[i].1))
+        summarize(
+            method,
+            self.trials.iter().filter(|t| t.building == building && dest.is_none_or(|d| t.destination == d)).map(|t| &t.runs[i].1),
+        )
     }
 
     /// Median times to recover of `a` and `b` over the trials both
@@ -539,6 +559,7 @@ impl Kidnapped {
         let both: Vec<(f64, f64)> = self
             .trials
             .iter()
+            .filter(|t| t.building == "kidnap-twins")
             .filter_map(|t| Some((t.runs[ia].1.time_to_recover_s?, t.runs[ib].1.time_to_recover_s?)))
             .collect();
         let ta: Vec<Option<f64>> = both.iter().map(|p| Some(p.0)).collect();
@@ -590,10 +611,11 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
     report::create_dir(dir)?;
     let mut files = Vec::new();
 
-    let mut t = Csv::new(&["seed", "destination", "t_kidnap", "method", "recovered", "time_to_recover_s", "error_after_m", "reinits", "estimates"]);
+    let mut t = Csv::new(&["building", "seed", "destination", "t_kidnap", "method", "recovered", "time_to_recover_s", "error_after_m", "reinits", "estimates"]);
     for tr in &r.trials {
         for (run, rec) in &tr.runs {
             t.row(vec![
+                tr.building.into(),
                 tr.seed.to_string(),
                 tr.destination.name().into(),
                 num(tr.t_kidnap_s),
@@ -621,7 +643,7 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
     }
     files.push(g.write(&dir.join("global.csv"))?);
     let mut e = Csv::new(&["seed", "destination", "method", "t", "error_m"]);
-    for tr in r.trials.iter().filter(|t| t.seed == r.seed) {
+    for tr in r.trials.iter().filter(|t| t.seed == r.seed && t.building == "kidnap-twins") {
         for (run, _) in &tr.runs {
             for &(time, err) in &run.errors {
                 e.row(vec![tr.seed.to_string(), tr.destination.name().into(), run.method.key().into(), num(time), num(err)]);
@@ -631,7 +653,7 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
     files.push(e.write(&dir.join("errors_first_seed.csv"))?);
 
     let mut panels = Vec::new();
-    for tr in r.trials.iter().filter(|t| t.seed == r.seed) {
+    for tr in r.trials.iter().filter(|t| t.seed == r.seed && t.building == "kidnap-twins") {
         let t_end = tr.runs.iter().flat_map(|(run, _)| run.errors.last().map(|e| e.0)).fold(0.0, f64::max);
         panels.push(error_chart(
             format!("Kidnapped to the {} in room 2 (seed {})", tr.destination.name(), tr.seed),
@@ -649,9 +671,10 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
     let mut cdf_series = Vec::new();
     let mut max_t: f64 = 10.0;
     for (i, m) in MethodKey::ALL.into_iter().enumerate() {
-        let mut times: Vec<f64> = r.trials.iter().filter_map(|t| t.runs[i].1.time_to_recover_s).collect();
+        let twins = r.trials.iter().filter(|t| t.building == "kidnap-twins");
+        let mut times: Vec<f64> = twins.clone().filter_map(|t| t.runs[i].1.time_to_recover_s).collect();
         times.sort_by(f64::total_cmp);
-        let n = r.trials.len().max(1) as f64;
+        let n = twins.count().max(1) as f64;
         let mut pts = vec![(0.0, 0.0)];
         for (k, &tt) in times.iter().enumerate() {
             pts.push((tt, k as f64 / n));
@@ -717,6 +740,14 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
         opt(pf, 1),
         opt(pa, 1)
     );
+    if r.trials.iter().any(|t| t.building == "room-row") {
+        let _ = writeln!(
+            md,
+            "## Four look-alike rooms (`room-row`)\n\nThe robot tours rooms 1 and 2 and is carried from room 2 to room 4 (t = 240 s), to the same spot or a random free pose there.\n"
+        );
+        let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.summary_in("room-row", m, None))).collect();
+        let _ = writeln!(md, "{}", md_table(&header, &rows));
+    }
     let _ = writeln!(md, "## Global localization from an unknown start\n");
     let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.global_summary(m))).collect();
     let _ = writeln!(md, "{}", md_table(&["method", "drives", "converged", "median time [s]", "median over successes [s]", "error after [m]"], &rows));
@@ -774,16 +805,18 @@ mod tests {
     /// known start (seed 1, `--quick` sizes).
     #[test]
     fn fused_and_supervised_recover_where_the_laser_alone_does_not() {
-        let r = compute(1, Sizes::QUICK).unwrap();
-        assert_eq!(r.trials.len(), 2);
-        let same = r.trials.iter().find(|t| t.destination == Destination::SameSpot).unwrap();
+        let r = compute(1, Sizes { row_seeds: 1, ..Sizes::QUICK }).unwrap();
+        assert_eq!(r.trials.len(), 4);
+        let same = r.trials.iter().find(|t| t.destination == Destination::SameSpot && t.building == "kidnap-twins").unwrap();
         let rec = |t: &TrialResult, m: MethodKey| t.runs[MethodKey::ALL.iter().position(|&k| k == m).unwrap()].1;
         assert_eq!(rec(same, MethodKey::Amcl).recovered_at_s, None);
         assert_eq!(rec(same, MethodKey::AmclRecovery).recovered_at_s, None, "a laser sees nothing change");
         for t in &r.trials {
             for m in [MethodKey::Fused, MethodKey::Supervised] {
                 let s = rec(t, m);
-                assert!(s.time_to_recover_s.is_some_and(|x| x < 30.0), "{:?} {}: {s:?}", t.destination, m.key());
+                // Four rooms take the BLE filter longer to sort out than two.
+                let limit = if t.building == "room-row" { 60.0 } else { 30.0 };
+                assert!(s.time_to_recover_s.is_some_and(|x| x < limit), "{} {:?} {}: {s:?}", t.building, t.destination, m.key());
                 assert!(s.error_after_m.unwrap() < 0.1);
             }
         }
