@@ -10,7 +10,7 @@ use super::LaserModel;
 use crate::error::{finite, non_negative, positive, Error, Result};
 use crate::grid::OccupancyGrid;
 use crate::laser::LaserScan;
-use crate::pf::{GaussianAround, MapConstraint, MotionModel, OdomDelta, ParticleSource, Particles, Restricted, UpdateGate};
+use crate::pf::{GaussianAround, MapConstraint, MotionModel, OdomDelta, ParticleSource, Particles, RecoveryAverages, Restricted, UpdateGate};
 use crate::Pose2;
 
 /// The filter's parameters, nav2_amcl's names and defaults.
@@ -163,14 +163,6 @@ pub struct AmclStats {
     pub replacements: u64,
 }
 
-/// `ln(e^a + e^b)`, either may be `-inf`.
-fn log_add_exp(a: f64, b: f64) -> f64 {
-    let hi = a.max(b);
-    if hi == f64::NEG_INFINITY {
-        return hi;
-    }
-    hi + (a.min(b) - hi).exp().ln_1p()
-}
 
 /// Adaptive augmented MCL on an occupancy grid.
 ///
@@ -207,9 +199,7 @@ pub struct Amcl {
     occupied: KeySet,
     clusterer: Clusterer,
     order: Vec<usize>,
-    log_w_slow: f64,
-    log_w_fast: f64,
-    n_averaged: u64,
+    averages: RecoveryAverages,
     updates_since_resample: usize,
     estimate: AmclEstimate,
     stats: AmclStats,
@@ -234,9 +224,7 @@ impl Amcl {
             occupied: KeySet::with_capacity_and_hasher(2 * max, Default::default()),
             clusterer: Clusterer::default(),
             order: Vec::with_capacity(max),
-            log_w_slow: f64::NEG_INFINITY,
-            log_w_fast: f64::NEG_INFINITY,
-            n_averaged: 0,
+            averages: RecoveryAverages::default(),
             updates_since_resample: 0,
             estimate: AmclEstimate::default(),
             stats: AmclStats::default(),
@@ -287,15 +275,15 @@ impl Amcl {
     /// probability at the next resampling (0 with recovery off or before
     /// the first update).
     pub fn injection_probability(&self) -> f64 {
-        if !self.cfg.augmented() || self.log_w_slow == f64::NEG_INFINITY {
+        if !self.cfg.augmented() {
             return 0.0;
         }
-        (1.0 - (self.log_w_fast - self.log_w_slow).exp()).max(0.0)
+        self.averages.injection_probability()
     }
 
     /// `ln w_slow` and `ln w_fast` (`-inf` before the first update).
     pub fn likelihood_averages(&self) -> (f64, f64) {
-        (self.log_w_slow, self.log_w_fast)
+        self.averages.logs()
     }
 
     /// Global localization: `max_particles` particles uniform over free
@@ -341,9 +329,7 @@ impl Amcl {
             p.theta.push(s.theta);
         }
         p.log_w.resize(n, -(n as f64).ln());
-        self.log_w_slow = f64::NEG_INFINITY;
-        self.log_w_fast = f64::NEG_INFINITY;
-        self.n_averaged = 0;
+        self.averages = RecoveryAverages::default();
         self.updates_since_resample = 0;
         self.refresh_estimate();
     }
@@ -404,11 +390,7 @@ impl Amcl {
             }
         };
         if !recovered && self.cfg.augmented() {
-            self.n_averaged += 1;
-            let k_inv = 1.0 / self.n_averaged as f64;
-            let (s, f) = (self.cfg.alpha_slow.max(k_inv), self.cfg.alpha_fast.max(k_inv));
-            self.log_w_slow = log_add_exp((1.0 - s).ln() + self.log_w_slow, s.ln() + log_mean);
-            self.log_w_fast = log_add_exp((1.0 - f).ln() + self.log_w_fast, f.ln() + log_mean);
+            self.averages.push(self.cfg.alpha_slow, self.cfg.alpha_fast, log_mean);
         }
         extra(&mut self.particles);
         if self.particles.normalize_into(&mut self.weights).is_none() {
@@ -431,7 +413,7 @@ impl Amcl {
                 self.stats.injected_particles += injected as u64;
                 // Bounded recovery: restart the short-term average from the
                 // long-term one instead of letting it spiral into randomness.
-                self.log_w_fast = self.log_w_slow;
+                self.averages.restart_fast();
             }
         }
         self.refresh_estimate();
@@ -516,7 +498,7 @@ impl Amcl {
             self.particles.theta[i] = s.theta;
         }
         self.particles.reset_weights();
-        self.log_w_fast = self.log_w_slow;
+        self.averages.restart_fast();
         self.updates_since_resample = 0;
         self.stats.replacements += 1;
         self.refresh_estimate();

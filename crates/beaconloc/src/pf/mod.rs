@@ -520,6 +520,67 @@ fn log_add_exp(a: f64, b: f64) -> f64 {
     hi + (a.min(b) - hi).exp().ln_1p()
 }
 
+/// Augmented MCL's short- and long-term averages of the measurement
+/// likelihood, in logs, shared by [`ParticleFilter`] and
+/// [`crate::amcl::Amcl`].
+///
+/// Bias-corrected: the k-th likelihood since the last reset enters with
+/// weight `max(alpha, 1/k)`, so they are plain means until `1 / alpha`
+/// updates have been seen (nav2_amcl and the book start them at 0, which
+/// keeps injection off for about `1 / alpha_slow` updates).
+///
+/// Reference: Probabilistic Robotics table 8.3, lines 10-12 (`w_slow`,
+/// `w_fast`, `max(0, 1 - w_fast / w_slow)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecoveryAverages {
+    /// `ln w_slow`, `-inf` before the first likelihood.
+    log_w_slow: f64,
+    /// `ln w_fast`.
+    log_w_fast: f64,
+    /// Likelihoods folded in since the last reset.
+    n: u64,
+}
+
+impl Default for RecoveryAverages {
+    fn default() -> Self {
+        RecoveryAverages { log_w_slow: f64::NEG_INFINITY, log_w_fast: f64::NEG_INFINITY, n: 0 }
+    }
+}
+
+impl RecoveryAverages {
+    /// Folds in one update's `ln` mean likelihood with the decay rates
+    /// `alpha_slow < alpha_fast`.
+    pub fn push(&mut self, alpha_slow: f64, alpha_fast: f64, log_mean: f64) {
+        self.n += 1;
+        let k_inv = 1.0 / self.n as f64;
+        let (s, f) = (alpha_slow.max(k_inv), alpha_fast.max(k_inv));
+        self.log_w_slow = log_add_exp((1.0 - s).ln() + self.log_w_slow, s.ln() + log_mean);
+        self.log_w_fast = log_add_exp((1.0 - f).ln() + self.log_w_fast, f.ln() + log_mean);
+    }
+
+    /// `max(0, 1 - w_fast / w_slow)`, 0 before the first likelihood.
+    pub fn injection_probability(&self) -> f64 {
+        if self.log_w_slow == f64::NEG_INFINITY {
+            return 0.0;
+        }
+        (1.0 - (self.log_w_fast - self.log_w_slow).exp()).max(0.0)
+    }
+
+    /// Restarts the short-term average from the long-term one: after an
+    /// injection, so recovery injects at most about `alpha_fast` of the
+    /// particles per update instead of spiralling into complete
+    /// randomness (nav2_amcl zeroes both, which disables recovery for about
+    /// `1 / alpha_slow` updates).
+    pub fn restart_fast(&mut self) {
+        self.log_w_fast = self.log_w_slow;
+    }
+
+    /// `(ln w_slow, ln w_fast)`.
+    pub fn logs(&self) -> (f64, f64) {
+        (self.log_w_slow, self.log_w_fast)
+    }
+}
+
 /// Augmented Monte Carlo localization over (x, y, theta).
 ///
 /// Requires a valid [`PfConfig`]. Until [`ParticleFilter::init_uniform`] or
@@ -535,12 +596,8 @@ pub struct ParticleFilter {
     scratch: Particles,
     weights: Vec<f64>,
     indices: Vec<usize>,
-    /// `ln w_slow`, `-inf` before the first update.
-    log_w_slow: f64,
-    /// `ln w_fast`.
-    log_w_fast: f64,
-    /// Likelihoods folded into the averages since initialization.
-    n_averaged: u64,
+    /// Augmented MCL's likelihood averages.
+    averages: RecoveryAverages,
     /// Occupancy grid the particles must stay in, when set.
     map: Option<MapConstraint>,
     /// Particles whose last motion step was blocked by the map.
@@ -558,9 +615,7 @@ impl ParticleFilter {
             scratch: Particles::with_len(n),
             weights: Vec::with_capacity(n),
             indices: Vec::with_capacity(n),
-            log_w_slow: f64::NEG_INFINITY,
-            log_w_fast: f64::NEG_INFINITY,
-            n_averaged: 0,
+            averages: RecoveryAverages::default(),
             map: None,
             blocked_last_predict: 0,
         })
@@ -615,9 +670,7 @@ impl ParticleFilter {
     }
 
     fn reset_averages(&mut self) {
-        self.log_w_slow = f64::NEG_INFINITY;
-        self.log_w_fast = f64::NEG_INFINITY;
-        self.n_averaged = 0;
+        self.averages = RecoveryAverages::default();
     }
 
     /// Spreads the particles uniformly over the box `[min, max]` with uniform
@@ -677,10 +730,10 @@ impl ParticleFilter {
     ///
     /// Reference: Probabilistic Robotics table 8.3, line 12.
     pub fn injection_probability(&self) -> f64 {
-        if !self.cfg.augmented() || self.log_w_slow == f64::NEG_INFINITY {
+        if !self.cfg.augmented() {
             return 0.0;
         }
-        (1.0 - (self.log_w_fast - self.log_w_slow).exp()).max(0.0)
+        self.averages.injection_probability()
     }
 
     /// Weighs the particles with `model` and `obs`, updates the short- and
@@ -739,11 +792,7 @@ impl ParticleFilter {
             // Bias-corrected averages: the k-th sample since initialization
             // gets weight max(alpha, 1/k), so early on they are plain means
             // rather than being dragged towards a zero start.
-            self.n_averaged += 1;
-            let k_inv = 1.0 / self.n_averaged as f64;
-            let (s, f) = (self.cfg.alpha_slow.max(k_inv), self.cfg.alpha_fast.max(k_inv));
-            self.log_w_slow = log_add_exp((1.0 - s).ln() + self.log_w_slow, s.ln() + log_mean);
-            self.log_w_fast = log_add_exp((1.0 - f).ln() + self.log_w_fast, f.ln() + log_mean);
+            self.averages.push(self.cfg.alpha_slow, self.cfg.alpha_fast, log_mean);
             let p = self.injection_probability();
             if p > 0.0 {
                 k = Binomial::new(n as u64, p.min(1.0)).map(|b| b.sample(rng) as usize).unwrap_or(0);
@@ -787,7 +836,7 @@ impl ParticleFilter {
                 // Restart the short-term average from the long-term one so
                 // the injection rate is bounded by about alpha_fast per
                 // update instead of spiralling towards 1.
-                self.log_w_fast = self.log_w_slow;
+                self.averages.restart_fast();
             }
         }
         UpdateOutcome {
