@@ -35,6 +35,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Record(a) => crate::cmd_record::run(a),
         Command::Run(a) => crate::cmd_run::run(*a),
         Command::Supervise(a) => crate::cmd_supervise::run(*a),
+        Command::Mcl(a) => crate::cmd_mcl::run(*a),
     }
 }
 
@@ -134,7 +135,7 @@ fn locate_cmd(a: LocateArgs) -> Result<()> {
 
 /// The walls of `dir/scenario.yaml` as a floor plan; an error names the
 /// file and the row when there are none or one is invalid.
-fn walls_of(dir: &Path) -> Result<beaconloc::sim::FloorPlan> {
+pub(crate) fn walls_of(dir: &Path) -> Result<beaconloc::sim::FloorPlan> {
     let path = dir.join(beaconloc_io::META_FILE);
     let meta = beaconloc_io::read_sim_meta(dir)?.with_context(|| format!("--walls needs {}", path.display()))?;
     if meta.walls.is_empty() {

@@ -69,6 +69,9 @@ pub enum Command {
     /// Watch a laser localizer's poses (amcl_pose) against the BLE fixes and
     /// write the /initialpose re-initializations a disagreement calls for.
     Supervise(Box<crate::cmd_supervise::SuperviseArgs>),
+    /// Laser Monte Carlo localization (nav2_amcl) over a scenario's
+    /// scans.csv, odometry and map, optionally fused with BLE (--ble).
+    Mcl(Box<crate::cmd_mcl::MclArgs>),
 }
 
 #[derive(Debug, Args)]

@@ -19,6 +19,7 @@ mod cmd_record;
 mod cmd_run;
 mod cmd_scan;
 mod cmd_supervise;
+mod cmd_mcl;
 mod live;
 mod progress;
 mod table;
