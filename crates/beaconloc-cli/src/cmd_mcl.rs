@@ -43,12 +43,14 @@ pub struct MclArgs {
     pub scenario: PathBuf,
     /// Output poses.csv (t,x,y,theta,method,var_x,var_y,cov_xy; method
     /// `amcl`, or `amcl-ble` with --ble).
-    #[arg(long)]
+    #[arg(long, value_name = "POSES.csv")]
     pub out: PathBuf,
     /// Fuse the BLE beacons: their RSSI likelihood weighs the laser
     /// particles too, and recovery draws from a BLE particle filter's
     /// posterior (which also re-seeds half the particles when laser and BLE
-    /// disagree, see --gate). Turns augmented-MCL recovery on.
+    /// disagree, see --gate). Turns augmented-MCL recovery on. Add --walls
+    /// when scenario.yaml has them: on kidnap-twins the BLE side needs them
+    /// to tell the twin rooms apart.
     #[arg(long)]
     pub ble: bool,
     /// Occupancy grid (ROS map_server YAML) [default: SCENARIO/map.yaml].
