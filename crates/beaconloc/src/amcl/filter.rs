@@ -90,18 +90,7 @@ impl AmclConfig {
         finite("pf_z", self.pf_z)?;
         positive("bin_xy_m", self.bin_xy_m)?;
         positive("bin_theta_rad", self.bin_theta_rad)?;
-        let s = non_negative("alpha_slow", self.alpha_slow)?;
-        let f = non_negative("alpha_fast", self.alpha_fast)?;
-        if f > 1.0 {
-            return Err(Error::InvalidParameter { name: "alpha_fast", value: f.to_string(), why: "must be <= 1" });
-        }
-        if !(s == 0.0 && f == 0.0) && s >= f {
-            return Err(Error::InvalidParameter {
-                name: "alpha_slow",
-                value: s.to_string(),
-                why: "must be < alpha_fast (or both 0 to disable random injection)",
-            });
-        }
+        RecoveryAverages::validate_rates(self.alpha_slow, self.alpha_fast)?;
         if self.resample_interval == 0 {
             return Err(Error::InvalidParameter { name: "resample_interval", value: "0".into(), why: "must be >= 1" });
         }

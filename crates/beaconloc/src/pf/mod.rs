@@ -469,18 +469,7 @@ impl PfConfig {
         if frac > 1.0 {
             return Err(Error::InvalidParameter { name: "resample_neff_frac", value: frac.to_string(), why: "must be <= 1" });
         }
-        let s = non_negative("alpha_slow", self.alpha_slow)?;
-        let f = non_negative("alpha_fast", self.alpha_fast)?;
-        if f > 1.0 {
-            return Err(Error::InvalidParameter { name: "alpha_fast", value: f.to_string(), why: "must be <= 1" });
-        }
-        if !(s == 0.0 && f == 0.0) && s >= f {
-            return Err(Error::InvalidParameter {
-                name: "alpha_slow",
-                value: s.to_string(),
-                why: "must be < alpha_fast (or both 0 to disable random injection)",
-            });
-        }
+        RecoveryAverages::validate_rates(self.alpha_slow, self.alpha_fast)?;
         non_negative("jitter_xy_m", self.jitter_xy_m)?;
         non_negative("jitter_theta_rad", self.jitter_theta_rad)?;
         Ok(())
@@ -548,6 +537,24 @@ impl Default for RecoveryAverages {
 }
 
 impl RecoveryAverages {
+    /// Checks decay rates: finite, `0 <= alpha_slow < alpha_fast <= 1`, or
+    /// both 0 (augmentation off).
+    pub fn validate_rates(alpha_slow: f64, alpha_fast: f64) -> Result<()> {
+        let s = non_negative("alpha_slow", alpha_slow)?;
+        let f = non_negative("alpha_fast", alpha_fast)?;
+        if f > 1.0 {
+            return Err(Error::InvalidParameter { name: "alpha_fast", value: f.to_string(), why: "must be <= 1" });
+        }
+        if !(s == 0.0 && f == 0.0) && s >= f {
+            return Err(Error::InvalidParameter {
+                name: "alpha_slow",
+                value: s.to_string(),
+                why: "must be < alpha_fast (or both 0 to disable random injection)",
+            });
+        }
+        Ok(())
+    }
+
     /// Folds in one update's `ln` mean likelihood with the decay rates
     /// `alpha_slow < alpha_fast`.
     pub fn push(&mut self, alpha_slow: f64, alpha_fast: f64, log_mean: f64) {

@@ -360,6 +360,21 @@ pub fn warehouse() -> Result<SimConfig> {
     })
 }
 
+/// The radio of the room presets (twin rooms, laser twins, room row): 1.5
+/// dB per packet, 3 dB shadowing over 2 m, Rician K = 4, channel offsets,
+/// 1 s scan windows with 0.1-0.2 s gaps, the receiver 0.3 m up.
+fn room_radio() -> RadioConfig {
+    RadioConfig {
+        sigma_db: 1.5,
+        rx_z_m: 0.3,
+        shadowing: ShadowingConfig { sigma_db: 3.0, decorrelation_m: 2.0, ..ShadowingConfig::default() },
+        fading: FadingConfig { rician_k: Some(4.0), k_distance_exponent: 0.0 },
+        channels: ChannelConfig { offsets_db: [0.0, -1.0, 1.0] },
+        scan: ScanConfig { window_s: 1.0, gap_s: 0.1, gap_jitter_s: 0.1 },
+        ..RadioConfig::default()
+    }
+}
+
 /// Two identical 6 x 5 m brick rooms, room 1 at x 0-6 and room 2 at x 8-14,
 /// joined by a 2 m corridor (y 2-3) through 1 m doors in their facing
 /// walls. Each room has three beacons at the same places relative to the
@@ -385,15 +400,7 @@ pub fn twin_rooms() -> Result<SimConfig> {
     route_pts.extend(tour.iter().map(|&(x, y)| (x + 8.0, y)));
     let mut cfg = SimConfig {
         beacons: beacons(&spec_ref, 1.0, spread(spec_ref.len(), 501, -59.0, 2.0, 2.0, 0.15)),
-        radio: RadioConfig {
-            sigma_db: 1.5,
-            rx_z_m: 0.3,
-            shadowing: ShadowingConfig { sigma_db: 3.0, decorrelation_m: 2.0, ..ShadowingConfig::default() },
-            fading: FadingConfig { rician_k: Some(4.0), k_distance_exponent: 0.0 },
-            channels: ChannelConfig { offsets_db: [0.0, -1.0, 1.0] },
-            scan: ScanConfig { window_s: 1.0, gap_s: 0.1, gap_jitter_s: 0.1 },
-            ..RadioConfig::default()
-        },
+        radio: room_radio(),
         route: RouteConfig {
             start: Pose2::new(1.0, 1.0, 0.0),
             points: pts(&route_pts),
@@ -484,15 +491,7 @@ fn row_config(n_rooms: usize, route_pts: Vec<(f64, f64)>) -> Result<SimConfig> {
     let p = Point2::new;
     Ok(SimConfig {
         beacons: beacons(&spec_ref, 1.0, spread(spec_ref.len(), 601, -59.0, 2.0, 2.0, 0.15)),
-        radio: RadioConfig {
-            sigma_db: 1.5,
-            rx_z_m: 0.3,
-            shadowing: ShadowingConfig { sigma_db: 3.0, decorrelation_m: 2.0, ..ShadowingConfig::default() },
-            fading: FadingConfig { rician_k: Some(4.0), k_distance_exponent: 0.0 },
-            channels: ChannelConfig { offsets_db: [0.0, -1.0, 1.0] },
-            scan: ScanConfig { window_s: 1.0, gap_s: 0.1, gap_jitter_s: 0.1 },
-            ..RadioConfig::default()
-        },
+        radio: room_radio(),
         route: RouteConfig { start: Pose2::new(3.0, 3.5, 0.0), points: pts(&route_pts), dwell_s: 5.0, ..RouteConfig::default() },
         calibration_distances_m: vec![0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0],
         calibration_samples: 20,
