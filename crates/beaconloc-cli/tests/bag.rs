@@ -1,26 +1,11 @@
 //! `beaconloc convert` and `beaconloc locate BAG`, end to end on the
 //! independent example scenario.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{bin, example, ok_stderr as ok, run};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_beaconloc"))
-}
+use std::path::Path;
 
-fn example() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/peers/example-scenario")
-}
-
-fn run(cmd: &mut Command) -> Output {
-    cmd.output().expect("run beaconloc")
-}
-
-fn ok(cmd: &mut Command) -> String {
-    let out = run(cmd);
-    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
 
 #[test]
 fn locate_reads_a_bag_as_it_reads_the_folder() {

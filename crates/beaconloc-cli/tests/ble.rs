@@ -3,6 +3,9 @@
 //! private D-Bus. Each test has its own bus (children get
 //! `DBUS_SYSTEM_BUS_ADDRESS`), so they can run in parallel.
 
+mod common;
+use common::{bin, ok};
+
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
@@ -12,21 +15,6 @@ use beaconloc::metrics;
 use beaconloc_adv::{Frame, LocationTag};
 use beaconloc_ble::mock::{tools_or_skip, MockBluez};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_beaconloc"))
-}
-
-fn ok(cmd: &mut Command) -> String {
-    let out = cmd.output().expect("run beaconloc");
-    assert!(
-        out.status.success(),
-        "command failed ({:?}):\nstdout:\n{}\nstderr:\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
 
 fn unix_now() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64()

@@ -1,24 +1,9 @@
 //! End-to-end tests: the real `beaconloc` binary on real files.
 
 mod common;
-use common::{bin, ok, run};
+use common::{bin, example, ok, run};
 
-use std::path::{Path, PathBuf};
-
-
-
-fn shared() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
-}
-
-/// The independent simulator's scenario (../shared/peers/example-scenario).
-fn example() -> PathBuf {
-    let p = shared().join("peers/example-scenario");
-    assert!(p.join("beacons.csv").exists(), "{} is missing: the tests need ../shared beside the checkout", p.display());
-    p
-}
-
-
+use std::path::Path;
 
 fn eval_json(scenario: &Path, poses: &Path) -> serde_json::Value {
     let s = ok(bin().arg("evaluate").arg(scenario).arg(poses).arg("--json"));

@@ -3,14 +3,12 @@
 //! /amcl_pose) -> folder gives the same sweeps and poses; other topic names
 //! are followed.
 
+
 mod common;
-use common::{bin, ok, run};
+use common::{bin, example, ok, run};
 
 use std::path::{Path, PathBuf};
 
-fn example() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/peers/example-scenario")
-}
 
 const SCANS: &str = "t,angle_min,angle_increment,range_min,range_max,ranges,mount_x,mount_y,mount_theta
 100.5,-2.0944,0.00613592,0.02,4,1.25 inf 0.8 -inf 3.999 0.015,0.12,-0.03,0.5

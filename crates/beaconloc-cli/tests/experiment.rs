@@ -1,10 +1,9 @@
 //! End-to-end tests of `beaconloc experiment`: the real binary, real files.
 
-use std::process::Command;
+mod common;
+use common::bin;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_beaconloc"))
-}
+
 
 #[test]
 fn experiment_writes_a_report_folder() {

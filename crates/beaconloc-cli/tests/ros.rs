@@ -9,25 +9,15 @@
 //! - bad parameter files are usage errors naming the parameter.
 #![cfg(feature = "ros")]
 
+mod common;
+use common::{bin, example, ok_stderr as ok};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use beaconloc_bag::msg::geometry_msgs::PoseWithCovarianceStamped;
 use beaconloc_bag::read::Bag;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_beaconloc"))
-}
-
-fn example() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/peers/example-scenario")
-}
-
-fn ok(cmd: &mut Command) -> String {
-    let out: Output = cmd.output().expect("run beaconloc");
-    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
 
 fn python() -> Option<PathBuf> {
     match std::env::var_os("BEACONLOC_ROS_PYTHON") {

@@ -10,21 +10,15 @@
 //! or $HOME/fox-venv. Without one the test prints why and passes, except
 //! under CI=true, where it fails.
 
+mod common;
+use common::{bin, example};
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_beaconloc"))
-}
-
-fn example() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/peers/example-scenario");
-    assert!(p.join("beacons.csv").exists(), "{} is missing", p.display());
-    p
-}
 
 fn client_script() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../beaconloc-foxglove/tests/foxglove_client.py")

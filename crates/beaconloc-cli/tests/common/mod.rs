@@ -1,6 +1,7 @@
 //! Helpers the end-to-end tests share: run the real `beaconloc` binary.
 #![allow(dead_code)] // each test file uses its own subset
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The binary under test.
@@ -24,4 +25,24 @@ pub fn ok(cmd: &mut Command) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// Runs it, asserts success (printing stderr if not), returns stderr: for
+/// commands that report on stderr (convert, ros).
+pub fn ok_stderr(cmd: &mut Command) -> String {
+    let out = run(cmd);
+    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// `../shared` beside the checkout.
+pub fn shared() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
+}
+
+/// The independent simulator's scenario (../shared/peers/example-scenario).
+pub fn example() -> PathBuf {
+    let p = shared().join("peers/example-scenario");
+    assert!(p.join("beacons.csv").exists(), "{} is missing: the tests need ../shared beside the checkout", p.display());
+    p
 }
