@@ -30,6 +30,8 @@ use beaconloc::locate::{resolve_models, Calibrate, LocateConfig, Method};
 use beaconloc::online::OnlineLocator;
 use beaconloc::pf::BookOdometry;
 use beaconloc::supervisor::{Supervisor, SupervisorConfig};
+use beaconloc::grid::OccupancyGrid;
+use beaconloc::sim::FloorPlan;
 use beaconloc::{OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 
 use crate::kidnap_trials::{kidnap_trial, normal_drive, row_trial, Destination, Trial};
@@ -134,6 +136,7 @@ fn push_event(v: &mut Vec<f64>, t: f64) {
 }
 
 /// One time-ordered input event.
+#[derive(Clone, Copy)]
 enum Ev<'a> {
     Rssi(RssiSample),
     Odom(OdomSample),
@@ -151,12 +154,38 @@ fn events(s: &Scenario) -> Vec<Ev<'_>> {
     v.into_iter().map(|e| e.2).collect()
 }
 
+/// What every method of a trial shares, computed once: the merged input
+/// stream, the fitted models, the map, its likelihood field and the walls.
+pub struct Prepared<'a> {
+    trial: &'a Trial,
+    events: Vec<Ev<'a>>,
+    models: Vec<PathLossModel>,
+    grid: Arc<OccupancyGrid>,
+    field: LikelihoodField,
+    walls: Arc<FloorPlan>,
+}
+
+impl<'a> Prepared<'a> {
+    /// Prepares `trial` for [`run_method`].
+    pub fn new(trial: &'a Trial) -> Result<Self> {
+        let grid = Arc::new(trial.map.clone());
+        Ok(Prepared {
+            trial,
+            events: events(&trial.scenario),
+            models: fitted_models(trial)?,
+            field: LikelihoodField::new(&grid, LikelihoodFieldConfig::default())?,
+            grid,
+            walls: Arc::new(trial.cfg.floor_plan.clone()),
+        })
+    }
+}
+
 /// The BLE side's settings: `beaconloc locate`'s defaults with the walls
 /// (the floor plan the map came from) and the map, and `seed`.
-fn ble_config(trial: &Trial, seed: u64) -> Result<LocateConfig> {
+fn ble_config(p: &Prepared, seed: u64) -> Result<LocateConfig> {
     let mut c = LocateConfig::default();
-    c.pf.walls = Some(Arc::new(trial.cfg.floor_plan.clone()));
-    c.pf.map = Some(Arc::new(trial.map.clone()));
+    c.pf.walls = Some(p.walls.clone());
+    c.pf.map = Some(p.grid.clone());
     c.pf.seed = seed;
     // Half the CLI's 2000: the walls make the BLE likelihood the cost of
     // this experiment, and 1000 particles track as well here.
@@ -185,26 +214,25 @@ fn fused_config(trial: &Trial, mode: FusionMode, recovery_on: bool, start: Start
     FusedConfig { mode, amcl, initial_pose, seed, ..FusedConfig::default() }
 }
 
-/// Runs `method` on `trial` from `start`, with `seed` for its random
-/// numbers. The supervisor watches the BLE particle filter's fixes: pass
-/// that method's run as `ble_run` to reuse it (it is independent of the
-/// laser), or `None` to compute it.
-pub fn run_method(trial: &Trial, method: MethodKey, start: Start, seed: u64, ble_run: Option<&Run>) -> Result<Run> {
+/// Runs `method` on the prepared trial from `start`, with `seed` for its
+/// random numbers. The supervisor watches the BLE particle filter's fixes:
+/// pass that method's run as `ble_run` to reuse it (it is independent of
+/// the laser), or `None` to compute it.
+pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_run: Option<&Run>) -> Result<Run> {
+    let trial = p.trial;
     let s = &trial.scenario;
-    let models = fitted_models(trial)?;
-    let mut ble = ble_config(trial, seed)?;
+    let models = &p.models;
+    let mut ble = ble_config(p, seed)?;
     if start == Start::Known {
         // The BLE side knows the start as well as the laser side does.
         ble.pf.initial_pose = Some((trial.cfg.route.start, 0.2, 0.1));
     }
-    let grid = Arc::new(trial.map.clone());
-    let field = || LikelihoodField::new(&grid, LikelihoodFieldConfig::default());
     let mut poses = Vec::new();
     let mut reinits = Vec::new();
     match method {
         MethodKey::BlePf => {
-            let mut loc = OnlineLocator::new(&s.beacons, &models, &[], Method::ParticleFilter, &ble, true)?;
-            for e in events(s) {
+            let mut loc = OnlineLocator::new(&s.beacons, models, &[], Method::ParticleFilter, &ble, true)?;
+            for &e in &p.events {
                 match e {
                     Ev::Rssi(r) => loc.push_rssi(r, &mut poses),
                     Ev::Odom(o) => loc.push_odom(o, &mut poses),
@@ -219,8 +247,8 @@ pub fn run_method(trial: &Trial, method: MethodKey, start: Start, seed: u64, ble
                 _ => (FusionMode::Fused, true),
             };
             let cfg = fused_config(trial, mode, rec, start, seed);
-            let mut loc = FusedLocalizer::new(grid.clone(), field()?, motion()?, &s.beacons, &models, &ble, cfg)?;
-            for e in events(s) {
+            let mut loc = FusedLocalizer::new(p.grid.clone(), p.field.clone(), motion()?, &s.beacons, models, &ble, cfg)?;
+            for &e in &p.events {
                 match e {
                     Ev::Rssi(r) => loc.push_rssi(r),
                     Ev::Odom(o) => loc.push_odom(o),
@@ -242,15 +270,15 @@ pub fn run_method(trial: &Trial, method: MethodKey, start: Start, seed: u64, ble
             let ble_run = match ble_run {
                 Some(r) => r,
                 None => {
-                    own = run_method(trial, MethodKey::BlePf, start, seed, None)?;
+                    own = run_method(p, MethodKey::BlePf, start, seed, None)?;
                     &own
                 }
             };
             let cfg = fused_config(trial, FusionMode::LaserOnly, false, start, seed);
-            let mut loc = FusedLocalizer::new(grid.clone(), field()?, motion()?, &s.beacons, &models, &ble, cfg)?;
+            let mut loc = FusedLocalizer::new(p.grid.clone(), p.field.clone(), motion()?, &s.beacons, models, &ble, cfg)?;
             let mut sup = Supervisor::new(SupervisorConfig::default())?;
             let mut fixes = ble_run.poses.iter().peekable();
-            for e in events(s) {
+            for &e in &p.events {
                 let t = match &e {
                     Ev::Rssi(r) => r.t_s,
                     Ev::Odom(o) => o.t_s,
@@ -365,10 +393,11 @@ fn method_seed(seed: u64) -> u64 {
 /// Every method on `trial` from `start` (the BLE filter's run shared with
 /// the supervisor).
 fn run_all(trial: &Trial, start: Start, seed: u64) -> Result<Vec<Run>> {
-    let ble = run_method(trial, MethodKey::BlePf, start, seed, None)?;
+    let p = Prepared::new(trial)?;
+    let ble = run_method(&p, MethodKey::BlePf, start, seed, None)?;
     MethodKey::ALL
         .iter()
-        .map(|&m| if m == MethodKey::BlePf { Ok(ble.clone()) } else { run_method(trial, m, start, seed, Some(&ble)) })
+        .map(|&m| if m == MethodKey::BlePf { Ok(ble.clone()) } else { run_method(&p, m, start, seed, Some(&ble)) })
         .collect()
 }
 

@@ -83,13 +83,9 @@ pub fn median_with_failures(v: &[Option<f64>]) -> Option<f64> {
 mod tests {
     use super::*;
 
-    fn errs(v: &[(f64, f64)]) -> Vec<(f64, f64)> {
-        v.to_vec()
-    }
-
     #[test]
     fn recovery_is_the_start_of_the_final_good_stretch() {
-        let e = errs(&[(0.0, 0.1), (10.0, 5.0), (11.0, 0.3), (12.0, 0.9), (13.0, 0.4), (14.0, 0.2), (30.0, 0.1)]);
+        let e = [(0.0, 0.1), (10.0, 5.0), (11.0, 0.3), (12.0, 0.9), (13.0, 0.4), (14.0, 0.2), (30.0, 0.1)].to_vec();
         let r = recovery(&e, 10.0, 0.5, 5.0);
         assert_eq!(r.recovered_at_s, Some(13.0));
         assert_eq!(r.time_to_recover_s, Some(3.0));
@@ -99,9 +95,9 @@ mod tests {
 
     #[test]
     fn no_recovery_when_the_end_is_bad_or_too_short() {
-        let e = errs(&[(10.0, 0.1), (20.0, 0.6)]);
+        let e = [(10.0, 0.1), (20.0, 0.6)].to_vec();
         assert_eq!(recovery(&e, 10.0, 0.5, 0.0).recovered_at_s, None);
-        let e = errs(&[(10.0, 2.0), (19.0, 0.1), (20.0, 0.1)]);
+        let e = [(10.0, 2.0), (19.0, 0.1), (20.0, 0.1)].to_vec();
         assert_eq!(recovery(&e, 10.0, 0.5, 5.0).recovered_at_s, None, "only 1 s held");
         assert_eq!(recovery(&e, 10.0, 0.5, 1.0).recovered_at_s, Some(19.0));
         assert_eq!(recovery(&[], 0.0, 0.5, 0.0).n_after, 0);
@@ -109,7 +105,7 @@ mod tests {
 
     #[test]
     fn never_lost_recovers_at_once() {
-        let e = errs(&[(10.0, 0.1), (11.0, 0.1), (20.0, 0.1)]);
+        let e = [(10.0, 0.1), (11.0, 0.1), (20.0, 0.1)].to_vec();
         assert_eq!(recovery(&e, 10.0, 0.5, 5.0).time_to_recover_s, Some(0.0));
     }
 
