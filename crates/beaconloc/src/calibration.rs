@@ -55,7 +55,7 @@ impl FromStr for FitMethod {
             _ => Err(Error::UnknownChoice {
                 kind: "fit method",
                 given: s.to_string(),
-                valid: "least-squares (ls), two-point (interpolation), poly2, poly3",
+                valid: "least-squares (ls), two-point (interpolation), poly2, poly3".into(),
             }),
         }
     }

@@ -35,7 +35,7 @@ pub enum Error {
         /// What was given.
         given: String,
         /// The valid names, comma separated.
-        valid: &'static str,
+        valid: std::borrow::Cow<'static, str>,
     },
 }
 

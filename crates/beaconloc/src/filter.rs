@@ -462,7 +462,7 @@ impl FromStr for FilterSpec {
         let mut parts = lower.split(':');
         let head = parts.next().unwrap_or("");
         let args: Vec<&str> = parts.collect();
-        let unknown = || Error::UnknownChoice { kind: "filter", given: s.to_string(), valid: FILTER_FORMS };
+        let unknown = || Error::UnknownChoice { kind: "filter", given: s.to_string(), valid: FILTER_FORMS.into() };
         let spec = match (head, args.as_slice()) {
             ("recent", []) => FilterSpec::Recent,
             ("moving-average" | "moving_average" | "ma", []) => FilterSpec::MovingAverage { n: MovingAverage::DEFAULT_N },

@@ -18,6 +18,7 @@
 pub mod amcl;
 pub mod beacon;
 pub mod calibration;
+pub mod choice;
 pub mod error;
 pub mod filter;
 pub mod fingerprint;

@@ -16,6 +16,7 @@
 use std::fmt;
 
 use crate::calibration::{fit_least_squares, samples_by_beacon};
+use crate::choice::Choice;
 use crate::error::{positive, Error, Result};
 use crate::filter::FilterSpec;
 use crate::fingerprint::KnnConfig;
@@ -48,7 +49,8 @@ impl fmt::Display for ModelSource {
     }
 }
 
-/// How to fill in beacons that have no model in beacons.csv.
+/// How to fill in beacons that have no model in beacons.csv
+/// (`per-beacon`, `pooled`, `none`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Calibrate {
     /// Use the default model.
@@ -59,6 +61,20 @@ pub enum Calibrate {
     /// One pooled fit for all.
     Pooled,
 }
+
+impl Choice for Calibrate {
+    const KIND: &'static str = "calibration";
+    const ALL: &'static [Self] = &[Calibrate::PerBeacon, Calibrate::Pooled, Calibrate::None];
+    fn name(&self) -> &'static str {
+        match self {
+            Calibrate::PerBeacon => "per-beacon",
+            Calibrate::Pooled => "pooled",
+            Calibrate::None => "none",
+        }
+    }
+}
+
+crate::choice_str!(Calibrate);
 
 /// One path-loss model per beacon: beacons.csv where it has one, else
 /// calibration as `calibrate` says, else `default`. A fit that is badly
@@ -140,7 +156,7 @@ impl std::str::FromStr for Method {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         const VALID: &str = "trilat (= trilat-gn), trilat-linear, trilat-gn, trilat-lm, trilat-lbfgs, knn, knnK, wknn, wknnK, pf";
-        let bad = || Error::UnknownChoice { kind: "method", given: s.to_string(), valid: VALID };
+        let bad = || Error::UnknownChoice { kind: "method", given: s.to_string(), valid: VALID.into() };
         let s = s.trim().to_ascii_lowercase();
         if s == "pf" || s == "particle-filter" {
             return Ok(Method::ParticleFilter);
@@ -172,6 +188,81 @@ pub enum MotionChoice {
     /// Probabilistic Robotics table 5.6 / nav2_amcl (variance in squared motion).
     Book([f64; 4]),
 }
+
+impl MotionChoice {
+    /// The model `kind` with noise `alpha` (its defaults when `None`).
+    pub fn new(kind: MotionKind, alpha: Option<[f64; 4]>) -> Self {
+        let a = alpha.unwrap_or(kind.default_alpha());
+        match kind {
+            MotionKind::Thesis => MotionChoice::Thesis(a),
+            MotionKind::Book => MotionChoice::Book(a),
+        }
+    }
+
+    /// Which model this is.
+    pub fn kind(&self) -> MotionKind {
+        match self {
+            MotionChoice::Thesis(_) => MotionKind::Thesis,
+            MotionChoice::Book(_) => MotionKind::Book,
+        }
+    }
+}
+
+/// The odometry motion models by name (`thesis`, `book`), without their noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotionKind {
+    /// [`crate::pf::ThesisOdometry`] (thesis eq. 3.18-3.21).
+    Thesis,
+    /// [`crate::pf::BookOdometry`] (Probabilistic Robotics table 5.6, nav2_amcl).
+    Book,
+}
+
+impl MotionKind {
+    /// The noise the model uses unless told otherwise:
+    /// [`crate::pf::motion::THESIS_ALPHA`] or [`crate::pf::motion::BOOK_ALPHA`].
+    pub fn default_alpha(self) -> [f64; 4] {
+        match self {
+            MotionKind::Thesis => crate::pf::motion::THESIS_ALPHA,
+            MotionKind::Book => crate::pf::motion::BOOK_ALPHA,
+        }
+    }
+}
+
+impl Choice for MotionKind {
+    const KIND: &'static str = "motion model";
+    const ALL: &'static [Self] = &[MotionKind::Thesis, MotionKind::Book];
+    fn name(&self) -> &'static str {
+        match self {
+            MotionKind::Thesis => "thesis",
+            MotionKind::Book => "book",
+        }
+    }
+}
+
+crate::choice_str!(MotionKind);
+
+/// The particle filter's BLE likelihoods by name (`rssi`, `range`), without
+/// their parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LikelihoodKind {
+    /// [`LikelihoodChoice::Rssi`].
+    Rssi,
+    /// [`LikelihoodChoice::Range`].
+    Range,
+}
+
+impl Choice for LikelihoodKind {
+    const KIND: &'static str = "likelihood";
+    const ALL: &'static [Self] = &[LikelihoodKind::Rssi, LikelihoodKind::Range];
+    fn name(&self) -> &'static str {
+        match self {
+            LikelihoodKind::Rssi => "rssi",
+            LikelihoodKind::Range => "range",
+        }
+    }
+}
+
+crate::choice_str!(LikelihoodKind);
 
 /// Measurement model choice for the particle filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -256,7 +347,7 @@ impl Default for LocateConfig {
     /// setting 1), a 2 s staleness window, one fix per second, 4 dB
     /// shadowing, Gauss-Newton, 3-NN, and a 2000-particle filter with the
     /// thesis's odometry noise, the RSSI-domain likelihood, nav2_amcl's
-    /// update gate (0.2 m, 0.5 rad) and recovery rates, seed 1.
+    /// update gate (0.2 m, 0.5 rad) and recovery rates, seed 0.
     fn default() -> Self {
         LocateConfig {
             filter: FilterSpec::default(),
@@ -268,14 +359,14 @@ impl Default for LocateConfig {
             knn: KnnConfig::default(),
             pf: PfSettings {
                 core: PfConfig { n_particles: 2000, jitter_xy_m: 0.02, jitter_theta_rad: 0.01, ..PfConfig::default() },
-                motion: MotionChoice::Thesis([0.01, 0.005, 0.01, 0.005]),
+                motion: MotionChoice::new(MotionKind::Thesis, None),
                 random_walk_sigma_m: 0.3,
                 likelihood: LikelihoodChoice::Rssi { sigma_db: 4.0, outlier_weight: 0.05 },
                 gate: UpdateGate { min_trans_m: 0.2, min_rot_rad: 0.5, max_interval_s: 1.0 },
                 margin_m: 1.0,
                 estimate: EstimateKind::WeightedMean,
                 initial_pose: None,
-                seed: 1,
+                seed: 0,
                 map: None,
                 walls: None,
                 detection_floor_dbm: None,

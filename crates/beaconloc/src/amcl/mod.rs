@@ -95,6 +95,29 @@ pub enum Aggregation {
     Nav2Cubed,
 }
 
+/// The laser models by name, as nav2_amcl's `laser_model_type`:
+/// `likelihood-field` ([`LikelihoodField`]) or `beam` ([`BeamModel`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LaserModelKind {
+    /// [`LikelihoodField`].
+    LikelihoodField,
+    /// [`BeamModel`].
+    Beam,
+}
+
+impl crate::choice::Choice for LaserModelKind {
+    const KIND: &'static str = "laser model";
+    const ALL: &'static [Self] = &[LaserModelKind::LikelihoodField, LaserModelKind::Beam];
+    fn name(&self) -> &'static str {
+        match self {
+            LaserModelKind::LikelihoodField => "likelihood-field",
+            LaserModelKind::Beam => "beam",
+        }
+    }
+}
+
+crate::choice_str!(LaserModelKind);
+
 /// A laser measurement model: how well a robot pose explains a scan.
 ///
 /// Requires the likelihood to be comparable between particles of one scan

@@ -78,6 +78,26 @@ pub enum RobustLoss {
     },
 }
 
+/// Huber's threshold with 95 % efficiency on Gaussian noise.
+pub const HUBER_K: f64 = 1.345;
+/// Cauchy's scale with 95 % efficiency on Gaussian noise.
+pub const CAUCHY_C: f64 = 2.385;
+
+/// By name: `huber` (k = [`HUBER_K`]), `cauchy` (c = [`CAUCHY_C`]), `ls`.
+impl crate::choice::Choice for RobustLoss {
+    const KIND: &'static str = "loss";
+    const ALL: &'static [Self] = &[RobustLoss::Huber { k: HUBER_K }, RobustLoss::Cauchy { c: CAUCHY_C }, RobustLoss::Squared];
+    fn name(&self) -> &'static str {
+        match self {
+            RobustLoss::Huber { .. } => "huber",
+            RobustLoss::Cauchy { .. } => "cauchy",
+            RobustLoss::Squared => "ls",
+        }
+    }
+}
+
+crate::choice_str!(RobustLoss);
+
 impl RobustLoss {
     fn weight(&self, u: f64) -> f64 {
         match *self {

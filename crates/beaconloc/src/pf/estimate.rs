@@ -30,6 +30,26 @@ impl EstimateKind {
     }
 }
 
+/// The radius of `near-best` when chosen by name, m.
+pub const NEAR_BEST_RADIUS_M: f64 = 1.0;
+
+/// By name: `mean`, `best`, `near-best` (radius [`NEAR_BEST_RADIUS_M`]; any
+/// radius displays as `near-best`).
+impl crate::choice::Choice for EstimateKind {
+    const KIND: &'static str = "estimate";
+    const ALL: &'static [Self] =
+        &[EstimateKind::WeightedMean, EstimateKind::Best, EstimateKind::MeanNearBest { radius_m: NEAR_BEST_RADIUS_M }];
+    fn name(&self) -> &'static str {
+        match self {
+            EstimateKind::WeightedMean => "mean",
+            EstimateKind::Best => "best",
+            EstimateKind::MeanNearBest { .. } => "near-best",
+        }
+    }
+}
+
+crate::choice_str!(EstimateKind);
+
 /// A pose estimate with its spread.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {

@@ -15,6 +15,15 @@ use rand_distr::{Distribution, StandardNormal};
 /// is set to 0 and the whole turn goes into `rot2` (nav2_amcl uses 0.01 m).
 pub const MIN_TRANS_FOR_ROT1_M: f64 = 0.01;
 
+/// The thesis's odometry noise `alpha1..alpha4` for [`ThesisOdometry`]
+/// (thesis eq. 3.18-3.21, the values of its experiments): the default of the
+/// CLI, the ROS node and the simulator's odometry.
+pub const THESIS_ALPHA: [f64; 4] = [0.01, 0.005, 0.01, 0.005];
+
+/// nav2_amcl's default odometry noise (`alpha1..alpha4` = 0.2) for
+/// [`BookOdometry`].
+pub const BOOK_ALPHA: [f64; 4] = [0.2; 4];
+
 /// An odometry increment decomposed as rotate, translate, rotate.
 ///
 /// Reference: thesis eq. 3.15-3.17; Probabilistic Robotics p. 134-136.

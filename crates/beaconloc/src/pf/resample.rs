@@ -8,7 +8,6 @@
 //! Douc, Cappé, Moulines, "Comparison of resampling schemes for particle
 //! filtering" (2005).
 
-use crate::Error;
 use rand_distr::{Distribution, Exp1};
 
 /// A resampling scheme.
@@ -318,22 +317,15 @@ impl ResamplerKind {
     }
 }
 
-impl std::fmt::Display for ResamplerKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+impl crate::choice::Choice for ResamplerKind {
+    const KIND: &'static str = "resampler";
+    const ALL: &'static [Self] = &ResamplerKind::ALL;
+    fn name(&self) -> &'static str {
+        ResamplerKind::name(self)
     }
 }
 
-impl std::str::FromStr for ResamplerKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self, Error> {
-        ResamplerKind::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| Error::UnknownChoice {
-            kind: "resampler",
-            given: s.to_string(),
-            valid: ResamplerKind::NAMES,
-        })
-    }
-}
+crate::choice_str!(ResamplerKind);
 
 impl Resampler for ResamplerKind {
     fn resample_n<R: rand::Rng + ?Sized>(&self, weights: &[f64], n: usize, out: &mut Vec<usize>, rng: &mut R) {
@@ -380,7 +372,7 @@ mod tests {
             assert_eq!(k.to_string().parse::<ResamplerKind>().unwrap(), k);
         }
         match "bogus".parse::<ResamplerKind>() {
-            Err(Error::UnknownChoice { kind: "resampler", given, .. }) => assert_eq!(given, "bogus"),
+            Err(crate::Error::UnknownChoice { kind: "resampler", given, .. }) => assert_eq!(given, "bogus"),
             other => panic!("{other:?}"),
         }
     }

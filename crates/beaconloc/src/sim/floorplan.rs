@@ -97,7 +97,7 @@ impl std::str::FromStr for Material {
         Material::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| Error::UnknownChoice {
             kind: "wall material",
             given: s.to_string(),
-            valid: "drywall, glass, wood, brick, concrete, metal, shelf",
+            valid: "drywall, glass, wood, brick, concrete, metal, shelf".into(),
         })
     }
 }
@@ -190,7 +190,7 @@ impl std::str::FromStr for Side {
             "north" => Ok(Side::North),
             "west" => Ok(Side::West),
             "east" => Ok(Side::East),
-            _ => Err(Error::UnknownChoice { kind: "room side", given: s.to_string(), valid: "south, north, west, east" }),
+            _ => Err(Error::UnknownChoice { kind: "room side", given: s.to_string(), valid: "south, north, west, east".into() }),
         }
     }
 }

@@ -67,7 +67,7 @@ pub fn preset(name: &str) -> Result<SimConfig> {
         "twin-rooms" => twin_rooms(),
         "kidnap-twins" => kidnap_twins(),
         "room-row" => room_row(),
-        _ => Err(Error::UnknownChoice { kind: "preset", given: name.to_string(), valid: VALID }),
+        _ => Err(Error::UnknownChoice { kind: "preset", given: name.to_string(), valid: VALID.into() }),
     }
 }
 

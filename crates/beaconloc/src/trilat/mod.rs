@@ -144,7 +144,7 @@ impl std::str::FromStr for Solver {
             "gauss-newton" | "gn" => Ok(Solver::GaussNewton),
             "levenberg-marquardt" | "lm" => Ok(Solver::LevenbergMarquardt),
             "lbfgs" | "l-bfgs" => Ok(Solver::Lbfgs),
-            _ => Err(Error::UnknownChoice { kind: "solver", given: s.to_string(), valid: Self::VALID_NAMES }),
+            _ => Err(Error::UnknownChoice { kind: "solver", given: s.to_string(), valid: Self::VALID_NAMES.into() }),
         }
     }
 }
