@@ -11,7 +11,7 @@
 //! # Example
 //! ```
 //! use beaconloc::choice::Choice;
-//! use beaconloc::pipeline::config::LikelihoodKind;
+//! use beaconloc::locate::LikelihoodKind;
 //!
 //! assert_eq!("range".parse::<LikelihoodKind>().unwrap(), LikelihoodKind::Range);
 //! assert_eq!(LikelihoodKind::names(), vec!["rssi", "range"]);
