@@ -6,9 +6,9 @@
 //!
 //! The pipeline follows the 2017 thesis "System lokalizacji robota mobilnego w
 //! pomieszczeniu zamkniętym na podstawie siły sygnału radiowego":
-//! per-beacon RSSI filter ([`filter`], thesis eq. 4.1-4.5) -> range through the
-//! log-distance path-loss model ([`pathloss`], eq. 2.9-2.12) -> position by
-//! trilateration ([`trilat`], eq. 3.2-3.9), fingerprinting ([`fingerprint`],
+//! per-beacon RSSI filter ([`rssi::filter`], thesis eq. 4.1-4.5) -> range through the
+//! log-distance path-loss model ([`rssi::pathloss`], eq. 2.9-2.12) -> position by
+//! trilateration ([`fix::trilat`], eq. 3.2-3.9), fingerprinting ([`fix::fingerprint`],
 //! section 3.1) or a particle filter fusing odometry ([`pf`], eq. 3.10-3.28).
 //!
 //! Randomness is always passed in (`&mut impl Rng`); the same seed gives the
@@ -16,31 +16,40 @@
 #![deny(missing_docs)]
 
 pub mod amcl;
-pub mod beacon;
-pub mod calibration;
 pub mod choice;
 pub mod error;
-pub mod filter;
-pub mod fingerprint;
-pub mod geometry;
-pub mod grid;
-pub mod laser;
-pub mod metrics;
-pub mod pathloss;
+pub mod fix;
 pub mod pf;
-pub mod scenario;
-pub mod locate;
-pub mod online;
+pub mod pipeline;
+pub mod rssi;
 pub mod sim;
-pub mod supervisor;
-pub mod trilat;
+pub mod world;
 
-pub use beacon::{Beacon, BeaconId};
 pub use error::Error;
-pub use filter::{FilterBank, FilterSpec, RssiFilter};
-pub use geometry::{wrap_angle, Cov2, Point2, Pose2};
-pub use pathloss::PathLossModel;
-pub use scenario::{CalibrationSample, FingerprintRow, OdomSample, PoseEstimate, RssiSample, Scenario, TruthSample};
+pub use rssi::{FilterBank, FilterSpec, PathLossModel, RssiFilter};
+pub use world::{
+    wrap_angle, Beacon, BeaconId, CalibrationSample, Cov2, FingerprintRow, OdomSample, Point2, Pose2, PoseEstimate, RssiSample,
+    Scenario, TruthSample,
+};
+
+// COMPAT: the module paths before the re-layout, until the dependent crates move.
+#[doc(hidden)]
+pub use amcl::supervisor;
+#[doc(hidden)]
+pub use fix::{fingerprint, trilat};
+#[doc(hidden)]
+pub use pipeline::{metrics, online};
+#[doc(hidden)]
+pub use rssi::{calibration, filter, pathloss};
+#[doc(hidden)]
+pub use world::{beacon, geometry, grid, laser, scenario};
+#[doc(hidden)]
+pub mod locate {
+    //! COMPAT
+    pub use crate::pipeline::config::*;
+    pub use crate::pipeline::models::*;
+    pub use crate::pipeline::offline::*;
+}
 
 /// The random number generator the project seeds everywhere: Xoshiro256++
 /// is fast, small and has a fixed, documented output stream on every

@@ -24,8 +24,8 @@ use std::sync::Arc;
 use super::likelihood_field::check_max_beams;
 use super::{for_subsampled_beams, Aggregation, LaserModel, MAX_BEAMS};
 use crate::error::{non_negative, positive, Error, Result};
-use crate::grid::OccupancyGrid;
-use crate::laser::LaserScan;
+use crate::world::grid::OccupancyGrid;
+use crate::world::laser::LaserScan;
 use crate::{Point2, Pose2};
 
 /// Parameters of [`BeamModel`], nav2_amcl's names and defaults.

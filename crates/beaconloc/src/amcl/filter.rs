@@ -8,8 +8,8 @@ use super::cluster::{AmclEstimate, Clusterer};
 use super::kld::{limit_table, Binning, KeySet};
 use super::LaserModel;
 use crate::error::{finite, non_negative, positive, Error, Result};
-use crate::grid::OccupancyGrid;
-use crate::laser::LaserScan;
+use crate::world::grid::OccupancyGrid;
+use crate::world::laser::LaserScan;
 use crate::pf::{GaussianAround, MapConstraint, MotionModel, OdomDelta, ParticleSource, Particles, RecoveryAverages, Restricted, UpdateGate};
 use crate::Pose2;
 

@@ -43,13 +43,13 @@ use std::sync::Arc;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::filter::{Amcl, AmclConfig};
-use crate::supervisor::{mahalanobis, DisagreementGate};
+use super::supervisor::{mahalanobis, DisagreementGate};
 use super::{AmclEstimate, LaserModel};
 use crate::error::{non_negative, Error, Result};
-use crate::grid::OccupancyGrid;
-use crate::laser::LaserScan;
-use crate::locate::{LikelihoodChoice, LocateConfig, LocateStats, Method};
-use crate::online::OnlineLocator;
+use crate::world::grid::OccupancyGrid;
+use crate::world::laser::LaserScan;
+use crate::pipeline::config::{LikelihoodChoice, LocateConfig, LocateStats, Method};
+use crate::pipeline::online::OnlineLocator;
 use crate::pf::estimate::{estimate, Estimate, EstimateKind};
 use crate::pf::{
     BeaconObs, MeasurementModel, MotionModel, OdomDelta, ParticleSource, Particles, RangeGaussian, RssiLogNormal,
@@ -87,7 +87,7 @@ pub struct FusedConfig {
     /// Least time between two re-seedings, s.
     pub gate_cooldown_s: f64,
     /// Added to the BLE covariance's diagonal, squared, for the gate, m
-    /// (as [`crate::supervisor::SupervisorConfig::ble_sigma_floor_m`]).
+    /// (as [`crate::amcl::supervisor::SupervisorConfig::ble_sigma_floor_m`]).
     pub ble_sigma_floor_m: f64,
     /// Fraction of AMCL's particles (the lightest) replaced from the BLE
     /// posterior when the gate fires.
@@ -263,7 +263,7 @@ pub struct FusedOutcome {
 enum BleModel {
     Range(RangeGaussian),
     Rssi(RssiLogNormal),
-    Walls(RssiLogNormal, Option<Arc<crate::sim::FloorPlan>>, Option<f64>),
+    Walls(RssiLogNormal, Option<Arc<crate::world::FloorPlan>>, Option<f64>),
 }
 
 impl BleModel {
@@ -285,9 +285,9 @@ impl BleModel {
             BleModel::Range(m) => m.weigh(p, obs),
             BleModel::Rssi(m) => m.weigh(p, obs),
             BleModel::Walls(base, plan, floor) => {
-                let obstacles: &dyn crate::sim::Obstacles = match plan {
+                let obstacles: &dyn crate::world::Obstacles = match plan {
                     Some(p) => &**p,
-                    None => &crate::sim::NoObstacles,
+                    None => &crate::world::NoObstacles,
                 };
                 RssiThroughWalls { base: *base, obstacles, detection_floor_dbm: *floor }.weigh(p, obs)
             }

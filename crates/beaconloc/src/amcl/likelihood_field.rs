@@ -5,7 +5,7 @@
 //! `pz = z_hit N(d; 0, sigma_hit) + z_rand / z_max`, with `d` capped at
 //! `max_occ_dist` (and set to it for endpoints off the map). The per-cell
 //! score is precomputed from the grid's exact Euclidean distance transform
-//! ([`crate::grid::OccupancyGrid::distance_field`]) into a flat `f32`
+//! ([`crate::world::grid::OccupancyGrid::distance_field`]) into a flat `f32`
 //! table, so a beam costs a multiply-add projection and one lookup.
 //!
 //! Differences from nav2_amcl, on purpose: with [`Aggregation::Product`]
@@ -22,8 +22,8 @@
 
 use super::{for_subsampled_beams, Aggregation, LaserModel, MAX_BEAMS};
 use crate::error::{non_negative, positive, Error, Result};
-use crate::grid::OccupancyGrid;
-use crate::laser::LaserScan;
+use crate::world::grid::OccupancyGrid;
+use crate::world::laser::LaserScan;
 use crate::pf::Particles;
 use crate::{Point2, Pose2};
 

@@ -5,14 +5,14 @@
 //! - [`LaserModel`]: how a particle explains a [`LaserScan`]:
 //!   [`LikelihoodField`] (nav2 `likelihood_field`, Probabilistic Robotics
 //!   table 6.3) and [`BeamModel`] (nav2 `beam`, table 6.1, ray casting with
-//!   [`crate::grid::OccupancyGrid::cast_ray`]).
+//!   [`crate::world::grid::OccupancyGrid::cast_ray`]).
 //! - [`kld`]: KLD-sampling, the particle count from the number of occupied
 //!   histogram bins ([`kld_bound`], Fox 2003, table 8.4).
 //! - [`Amcl`]: the filter: a variable particle count by KLD resampling,
 //!   augmented MCL (`alpha_slow` / `alpha_fast`), `resample_interval`,
 //!   global localization over free space, `/initialpose`, and the weighted
 //!   mean of the heaviest cluster as the pose ([`cluster`]).
-//! - [`DisagreementGate`] (from [`crate::supervisor`]): "laser and BLE have disagreed for long enough",
+//! - [`DisagreementGate`] (from [`crate::amcl::supervisor`]): "laser and BLE have disagreed for long enough",
 //!   shared with the AMCL supervisor.
 //! - [`FusedLocalizer`]: the streaming engine: laser scans, odometry and
 //!   RSSI in; AMCL weighs laser and BLE, and keeps a BLE-only particle
@@ -60,16 +60,17 @@ pub mod filter;
 pub mod fused;
 pub mod kld;
 pub mod likelihood_field;
+pub mod supervisor;
 
 pub use beam::{BeamModel, BeamModelConfig};
 pub use cluster::AmclEstimate;
 pub use filter::{Amcl, AmclConfig, AmclStats, AmclUpdate};
 pub use fused::{BlePosterior, FusedConfig, FusedLocalizer, FusedOutcome, FusedStats, FusionMode};
-pub use crate::supervisor::{mahalanobis, DisagreementGate};
+pub use supervisor::{mahalanobis, DisagreementGate, Supervisor, SupervisorConfig};
 pub use kld::{kld_bound, normal_upper_quantile};
 pub use likelihood_field::{LikelihoodField, LikelihoodFieldConfig};
 
-use crate::laser::LaserScan;
+use crate::world::laser::LaserScan;
 use crate::pf::Particles;
 use crate::Pose2;
 
@@ -122,7 +123,7 @@ crate::choice_str!(LaserModelKind);
 ///
 /// Requires the likelihood to be comparable between particles of one scan
 /// (a density in the same units for all). Beams that are not returns
-/// ([`crate::laser::LaserSpec::is_return`]) are handled as the model's docs
+/// ([`crate::world::laser::LaserSpec::is_return`]) are handled as the model's docs
 /// say; no input makes it panic or return NaN for a finite pose.
 ///
 /// Reference: Probabilistic Robotics chapter 6; nav2_amcl `Laser::sensorUpdate`.

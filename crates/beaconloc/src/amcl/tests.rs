@@ -4,8 +4,8 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 
 use super::*;
-use crate::grid::{Cell, OccupancyGrid};
-use crate::laser::{LaserScan, LaserSpec};
+use crate::world::grid::{Cell, OccupancyGrid};
+use crate::world::laser::{LaserScan, LaserSpec};
 use crate::{Point2, Pose2};
 
 /// A `w x h` grid of `res` cells, occupied where `occ(cx, cy)`.

@@ -22,7 +22,7 @@
 use std::sync::Arc;
 
 use crate::error::Result;
-use crate::grid::OccupancyGrid;
+use crate::world::grid::OccupancyGrid;
 use crate::{Error, Pose2};
 
 use super::ParticleSource;

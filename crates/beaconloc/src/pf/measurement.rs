@@ -8,7 +8,7 @@
 use super::fastmath::{self, approx};
 use super::Particles;
 use crate::error::{non_negative, positive, Result};
-use crate::pathloss::MIN_RANGE_M;
+use crate::rssi::pathloss::MIN_RANGE_M;
 use crate::{Error, PathLossModel, Point2};
 
 /// One beacon heard at an update.

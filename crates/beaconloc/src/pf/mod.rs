@@ -893,7 +893,7 @@ impl ParticleFilter {
 /// Puts back every particle of `now` whose straight move from `before`
 /// leaves free space, adding `log_penalty` to its log-weight; returns how
 /// many were put back.
-fn keep_in_free_space(grid: &crate::grid::OccupancyGrid, before: &Particles, now: &mut Particles, log_penalty: f64) -> usize {
+fn keep_in_free_space(grid: &crate::world::grid::OccupancyGrid, before: &Particles, now: &mut Particles, log_penalty: f64) -> usize {
     let mut blocked = 0;
     for i in 0..now.len().min(before.len()) {
         let a = Point2::new(before.x[i], before.y[i]);

@@ -16,7 +16,7 @@
 
 use super::measurement::{BeaconObs, MeasurementModel};
 use super::RssiLogNormal;
-use crate::sim::Obstacles;
+use crate::world::Obstacles;
 use crate::Point2;
 
 /// [`RssiLogNormal`] with the walls of `obstacles` between particle and
@@ -98,7 +98,7 @@ impl<O: Obstacles + ?Sized> MeasurementModel for RssiThroughWalls<'_, O> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::{FloorPlan, Material, NoObstacles, Wall};
+    use crate::world::{FloorPlan, Material, NoObstacles, Wall};
     use crate::PathLossModel;
     use proptest::prelude::*;
 

@@ -16,11 +16,11 @@
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use super::floorplan::FloorPlan;
+use crate::world::FloorPlan;
 use super::route::Route;
 use crate::error::{finite, non_negative, positive, Error, Result};
-use crate::grid::{Cell, OccupancyGrid};
-use crate::laser::{LaserScan, LaserSpec};
+use crate::world::grid::{Cell, OccupancyGrid};
+use crate::world::laser::{LaserScan, LaserSpec};
 use crate::{Point2, Pose2};
 
 /// How the simulated laser errs.
@@ -255,7 +255,8 @@ fn point_segment_distance(p: Point2, a: Point2, b: Point2) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::{Material, RouteConfig, Wall};
+    use crate::sim::RouteConfig;
+    use crate::world::{Material, Wall};
     use std::f64::consts::{FRAC_PI_2, PI};
 
     fn square_room() -> FloorPlan {
@@ -298,7 +299,7 @@ mod tests {
     #[test]
     fn doors_let_rays_through() {
         let mut plan = FloorPlan::default();
-        let door = crate::sim::Door { side: crate::sim::Side::East, offset_m: 1.0, width_m: 1.0 };
+        let door = crate::world::Door { side: crate::world::Side::East, offset_m: 1.0, width_m: 1.0 };
         plan.add_room("r", Point2::new(0.0, 0.0), Point2::new(4.0, 3.0), Material::Brick, &[door]).unwrap();
         plan.add_wall(Wall::of(Material::Brick, Point2::new(6.0, -5.0), Point2::new(6.0, 5.0)).unwrap());
         assert!((cast(&plan, Point2::new(1.0, 1.5), 1.0, 0.0, 10.0).unwrap() - 5.0).abs() < 1e-12);

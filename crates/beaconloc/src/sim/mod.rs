@@ -21,7 +21,6 @@
 //! Pure: no I/O. The CLI writes the result as a scenario folder.
 
 pub mod channel;
-pub mod floorplan;
 pub mod laser;
 pub mod presets;
 pub mod route;
@@ -37,7 +36,9 @@ pub use channel::{
     ADV_CHANNELS,
 };
 pub use laser::{floor_plan_grid, LaserConfig, LaserNoise};
-pub use floorplan::{Door, FloorPlan, Material, NoObstacles, Obstacles, Room, Side, Wall};
+// COMPAT: the floor plan moved to the world; until the dependent crates move.
+#[doc(hidden)]
+pub use crate::world::floorplan::{self, Door, FloorPlan, Material, NoObstacles, Obstacles, Room, Side, Wall};
 pub use presets::{kidnap_twins, office, preset, room_row, thesis_corridor, thesis_lab, twin_rooms, warehouse, PresetInfo, PRESETS, ROW_PITCH_M};
 pub use route::{Kidnap, KidnapEvent, OdometryErrors, Route, RouteConfig};
 
@@ -217,7 +218,7 @@ impl SimConfig {
     /// The occupancy grid of the floor plan over `area` plus a 0.5 m margin,
     /// at 5 cm with walls 10 cm thick: the `map.yaml` a mapping run would
     /// give (see [`floor_plan_grid`]).
-    pub fn map_grid(&self) -> Result<crate::grid::OccupancyGrid> {
+    pub fn map_grid(&self) -> Result<crate::world::grid::OccupancyGrid> {
         let (lo, hi) = self.area;
         let m = 0.5;
         floor_plan_grid(&self.floor_plan, Point2::new(lo.x - m, lo.y - m), Point2::new(hi.x + m, hi.y + m), 0.05, 0.1)
@@ -791,8 +792,8 @@ mod tests {
             assert!(same as f64 > 0.9 * spec.n_beams as f64, "{name}: {same} of {} beams equal", spec.n_beams);
             let grid = cfg.map_grid().unwrap();
             assert!(grid.is_free(Point2::new(3.0, 4.5)) && grid.is_free(Point2::new(1.5, 1.0)));
-            assert_eq!(grid.cell_at(Point2::new(3.0, 7.0)), crate::grid::Cell::Occupied);
-            assert_eq!(grid.cell_at(Point2::new(6.5, 4.0)), crate::grid::Cell::Unknown, "between rooms");
+            assert_eq!(grid.cell_at(Point2::new(3.0, 7.0)), crate::world::grid::Cell::Occupied);
+            assert_eq!(grid.cell_at(Point2::new(6.5, 4.0)), crate::world::grid::Cell::Unknown, "between rooms");
             // Every noise-free return ends within a cell or so of an occupied cell.
             let df = grid.distance_field();
             let lp = spec.laser_pose(before);

@@ -2,7 +2,7 @@
 //! pose estimates out as soon as they are due.
 //!
 //! One engine serves every consumer: the offline pipeline
-//! ([`crate::locate::locate`]) is a loop that feeds a scenario's samples in
+//! ([`crate::pipeline::offline::locate`]) is a loop that feeds a scenario's samples in
 //! time order, and the live scanner, the replay and the ROS 2 node feed the
 //! same [`OnlineLocator`] from their own sources. So a recording located
 //! offline and the same recording replayed live give the same poses.
@@ -46,14 +46,14 @@
 //! ```
 
 use crate::error::{Error, Result};
-use crate::filter::{FilterBank, FilteredRssi};
-use crate::fingerprint::{self, KnnConfig, RadioMap};
-use crate::locate::{label, LikelihoodChoice, LocateConfig, LocateStats, Method, MotionChoice};
+use crate::rssi::filter::{FilterBank, FilteredRssi};
+use crate::fix::fingerprint::{self, KnnConfig, RadioMap};
+use crate::pipeline::config::{label, LikelihoodChoice, LocateConfig, LocateStats, Method, MotionChoice};
 use crate::pf::{
     BeaconObs, BookOdometry, OdomDelta, ParticleFilter, Particles, RandomWalk, RangeGaussian, RssiLogNormal,
     ThesisOdometry, UniformBox,
 };
-use crate::trilat::{self, RangeObs, TrilatConfig};
+use crate::fix::trilat::{self, RangeObs, TrilatConfig};
 use crate::{Beacon, Cov2, FingerprintRow, OdomSample, PathLossModel, Point2, Pose2, PoseEstimate, RssiSample, SeededRng};
 
 /// Above this many periodic ticks between two samples, the clock jumps
@@ -116,7 +116,7 @@ enum AnyLikelihood {
     Range(RangeGaussian),
     Rssi(RssiLogNormal),
     /// With walls and/or conditioned on detection.
-    RssiWalls(RssiLogNormal, Option<std::sync::Arc<crate::sim::FloorPlan>>, Option<f64>),
+    RssiWalls(RssiLogNormal, Option<std::sync::Arc<crate::world::FloorPlan>>, Option<f64>),
 }
 
 struct PfState {
@@ -537,9 +537,9 @@ impl PfState {
                 AnyLikelihood::Range(l) => self.pf.update(l, &self.obs, &self.source, &mut self.rng),
                 AnyLikelihood::Rssi(l) => self.pf.update(l, &self.obs, &self.source, &mut self.rng),
                 AnyLikelihood::RssiWalls(base, plan, floor) => {
-                    let obstacles: &dyn crate::sim::Obstacles = match plan {
+                    let obstacles: &dyn crate::world::Obstacles = match plan {
                         Some(p) => &**p,
-                        None => &crate::sim::NoObstacles,
+                        None => &crate::world::NoObstacles,
                     };
                     let l = crate::pf::RssiThroughWalls { base: *base, obstacles, detection_floor_dbm: *floor };
                     self.pf.update(&l, &self.obs, &self.source, &mut self.rng)
@@ -565,7 +565,7 @@ impl PfState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::locate::locate;
+    use crate::pipeline::offline::locate;
     use crate::pf::ThesisOdometry;
     use crate::sim::{simulate, thesis_lab};
     use crate::Scenario;

@@ -96,7 +96,7 @@ pub struct Scenario {
     /// Fingerprint survey rows.
     pub fingerprints: Vec<FingerprintRow>,
     /// Laser sweeps (`scans.csv`), sorted by time (empty: none recorded).
-    pub scans: Vec<crate::laser::LaserScan>,
+    pub scans: Vec<crate::world::laser::LaserScan>,
 }
 
 impl Scenario {

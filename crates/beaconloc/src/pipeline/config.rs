@@ -1,53 +1,14 @@
-//! The offline localization pipeline: a time-ordered [`Scenario`] in, pose
-//! estimates out, for every method the crate has.
-//!
-//! It feeds the scenario's samples in time order to the streaming
-//! [`OnlineLocator`], the engine the live scanner, the replay and the ROS 2
-//! node use too, so offline and live give the same poses. Per beacon, RSSI
-//! goes through a [`crate::FilterBank`] (with its staleness window), then:
-//! - trilateration and fingerprinting produce one fix every `period_s`
-//!   from the beacons heard within `window_s`;
-//! - the particle filter predicts on every odometry sample that passes the
-//!   [`UpdateGate`] (or every `period_s` with a random walk when there is no
-//!   odometry) and weighs with the beacons heard since its last update.
-//!
-//! Pure: progress goes to a [`LocateObserver`], not to a terminal.
+//! The pipeline's settings: the method, the particle filter's model
+//! choices, [`LocateConfig`] with the defaults of `beaconloc locate`, and
+//! what a run reports besides poses ([`LocateStats`]).
 
-use std::fmt;
-
-use crate::calibration::{fit_least_squares, samples_by_beacon};
 use crate::choice::Choice;
 use crate::error::{positive, Error, Result};
-use crate::filter::FilterSpec;
-use crate::fingerprint::KnnConfig;
-use crate::online::OnlineLocator;
+use crate::fix::fingerprint::KnnConfig;
+use crate::fix::trilat::{Solver, TrilatConfig};
 use crate::pf::{EstimateKind, PfConfig, UpdateGate};
-use crate::trilat::{Solver, TrilatConfig};
-use crate::{PathLossModel, Pose2, PoseEstimate, Scenario};
-
-/// Where a beacon's path-loss model came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ModelSource {
-    /// The model columns of beacons.csv.
-    BeaconsCsv,
-    /// A least-squares fit to this beacon's calibration.csv samples.
-    Calibration,
-    /// A least-squares fit to all beacons' calibration samples together.
-    PooledCalibration,
-    /// The configured default model.
-    Default,
-}
-
-impl fmt::Display for ModelSource {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            ModelSource::BeaconsCsv => "beacons.csv",
-            ModelSource::Calibration => "calibration.csv (per beacon)",
-            ModelSource::PooledCalibration => "calibration.csv (pooled)",
-            ModelSource::Default => "default",
-        })
-    }
-}
+use crate::rssi::filter::FilterSpec;
+use crate::Pose2;
 
 /// How to fill in beacons that have no model in beacons.csv
 /// (`per-beacon`, `pooled`, `none`).
@@ -75,36 +36,6 @@ impl Choice for Calibrate {
 }
 
 crate::choice_str!(Calibrate);
-
-/// One path-loss model per beacon: beacons.csv where it has one, else
-/// calibration as `calibrate` says, else `default`. A fit that is badly
-/// conditioned (the thesis's beacon C) is not used.
-pub fn resolve_models(s: &Scenario, default: PathLossModel, calibrate: Calibrate) -> Vec<(PathLossModel, ModelSource)> {
-    // Samples of beacons outside the list cannot occur in a scenario read
-    // from disk; if a caller built one, no beacon gets a fitted model.
-    let per_beacon = samples_by_beacon(&s.calibration, s.beacons.len()).unwrap_or_default();
-    let all: Vec<(f64, f64)> = per_beacon.iter().flatten().copied().collect();
-    let good = |v: &[(f64, f64)]| fit_least_squares(v, 3.0).ok().filter(|f| f.conditioning.ok).map(|f| f.model);
-    let pooled = if calibrate == Calibrate::None { None } else { good(&all) };
-    s.beacons
-        .iter()
-        .enumerate()
-        .map(|(i, b)| {
-            if let Some(m) = b.model {
-                return (m, ModelSource::BeaconsCsv);
-            }
-            if calibrate == Calibrate::PerBeacon {
-                if let Some(m) = per_beacon.get(i).and_then(|v| good(v)) {
-                    return (m, ModelSource::Calibration);
-                }
-            }
-            match pooled {
-                Some(m) => (m, ModelSource::PooledCalibration),
-                None => (default, ModelSource::Default),
-            }
-        })
-        .collect()
-}
 
 /// A localization method.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -309,11 +240,11 @@ pub struct PfSettings {
     /// Occupancy grid the particles must stay in (see [`crate::pf::map`]):
     /// a move through or into a non-free cell is undone, with weight 0 when
     /// odometry drove it and weight 1 for the random walk. `None`: no map.
-    pub map: Option<std::sync::Arc<crate::grid::OccupancyGrid>>,
+    pub map: Option<std::sync::Arc<crate::world::grid::OccupancyGrid>>,
     /// Walls between particle and beacon lower the expected RSSI by their
     /// attenuation ([`crate::pf::RssiThroughWalls`]); needs the RSSI
     /// likelihood. `None`: free space.
-    pub walls: Option<std::sync::Arc<crate::sim::FloorPlan>>,
+    pub walls: Option<std::sync::Arc<crate::world::FloorPlan>>,
     /// The receiver's sensitivity, dBm: the RSSI likelihood is conditioned
     /// on a packet being heard at all (see
     /// [`crate::pf::RssiThroughWalls::detection_floor_dbm`]); needs the RSSI
@@ -399,17 +330,6 @@ impl LocateConfig {
     }
 }
 
-/// Progress of a long run, for a progress bar (observers instead of prints).
-pub trait LocateObserver {
-    /// `done_s` of `total_s` seconds of data processed.
-    fn progress(&mut self, done_s: f64, total_s: f64);
-}
-
-/// An observer that ignores everything.
-impl LocateObserver for () {
-    fn progress(&mut self, _done_s: f64, _total_s: f64) {}
-}
-
 /// What a run produced besides poses.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LocateStats {
@@ -441,58 +361,3 @@ pub fn label(method: &Method, filter: &FilterSpec) -> String {
     format!("{}_{}", method.label(), filter.label())
 }
 
-/// Runs `method` over the scenario. `models` gives each beacon's path-loss
-/// model (see [`resolve_models`]).
-pub fn locate<O: LocateObserver>(
-    s: &Scenario,
-    method: Method,
-    models: &[PathLossModel],
-    cfg: &LocateConfig,
-    observer: &mut O,
-) -> Result<(Vec<PoseEstimate>, LocateStats)> {
-    cfg.validate()?;
-    if models.len() != s.beacons.len() {
-        return Err(Error::InvalidParameter {
-            name: "models",
-            value: models.len().to_string(),
-            why: "need one path-loss model per beacon",
-        });
-    }
-    if s.rssi.is_empty() {
-        return Err(Error::NotEnoughData("no RSSI samples for known beacons".into()));
-    }
-    // Readers sort by time (and count what they reordered); a scenario built
-    // in code must be sorted too, or time would run backwards in the filters.
-    let backwards = |a: f64, b: f64| a.is_nan() || b.is_nan() || a > b;
-    if s.rssi.windows(2).any(|w| backwards(w[0].t_s, w[1].t_s)) {
-        return Err(Error::InvalidParameter { name: "rssi", value: "unsorted".into(), why: "samples must be sorted by time" });
-    }
-    if s.odom.windows(2).any(|w| backwards(w[0].t_s, w[1].t_s)) {
-        return Err(Error::InvalidParameter { name: "odom", value: "unsorted".into(), why: "samples must be sorted by time" });
-    }
-    let mut loc = OnlineLocator::new(&s.beacons, models, &s.fingerprints, method, cfg, !s.odom.is_empty())?;
-    let t_first = s.rssi[0].t_s;
-    let t_last = s.rssi[s.rssi.len() - 1].t_s;
-    let total = t_last - t_first;
-    let mut out = Vec::new();
-    let mut next = 0usize;
-    // Every RSSI sample at or before an odometry sample goes in first: a
-    // tick uses the samples up to its own time.
-    for o in &s.odom {
-        while next < s.rssi.len() && s.rssi[next].t_s <= o.t_s {
-            loc.push_rssi(s.rssi[next], &mut out);
-            next += 1;
-        }
-        loc.push_odom(*o, &mut out);
-        observer.progress((o.t_s - t_first).clamp(0.0, total), total);
-    }
-    for (k, r) in s.rssi[next..].iter().enumerate() {
-        loc.push_rssi(*r, &mut out);
-        if k % 1024 == 0 {
-            observer.progress(r.t_s - t_first, total);
-        }
-    }
-    loc.advance(t_last, &mut out);
-    observer.progress(total, total);
-    Ok((out, loc.stats()))
-}

@@ -53,8 +53,8 @@
 use std::f64::consts::PI;
 
 use crate::error::{Error, Result};
-use crate::geometry::{Cov2, Point2, Pose2};
-use crate::scenario::PoseEstimate;
+use crate::world::geometry::{Cov2, Point2, Pose2};
+use crate::world::scenario::PoseEstimate;
 
 /// Mahalanobis distance between two position estimates with independent
 /// errors: `sqrt(d^T (a_cov + b_cov)^-1 d)`, `d = a - b`.

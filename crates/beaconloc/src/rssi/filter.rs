@@ -598,7 +598,7 @@ impl FilterBank {
     }
 
     /// The filtered RSSI of every beacon at `t_s` (`None`: stale or never
-    /// heard), the shape [`crate::fingerprint::locate`] takes.
+    /// heard), the shape [`crate::fix::fingerprint::locate`] takes.
     pub fn current_vector(&self, t_s: f64) -> Vec<Option<f64>> {
         let mut out = vec![None; self.filters.len()];
         for r in self.iter_fresh(t_s) {

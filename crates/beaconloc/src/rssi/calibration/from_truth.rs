@@ -42,7 +42,7 @@
 //! ```
 
 use crate::error::{Error, Result};
-use crate::metrics::truth_at;
+use crate::pipeline::metrics::truth_at;
 use crate::{PathLossModel, Point2, Scenario};
 
 /// One RSSI reading with the true transmitter-receiver distance.

@@ -1,0 +1,15 @@
+//! The localization pipeline around the estimators: its settings
+//! ([`config`]), each beacon's path-loss model ([`models`]), the streaming
+//! engine every consumer feeds ([`online`]), the offline loop over a
+//! scenario ([`offline`]) and accuracy against ground truth ([`metrics`]).
+
+pub mod config;
+pub mod metrics;
+pub mod models;
+pub mod offline;
+pub mod online;
+
+pub use config::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings};
+pub use models::{resolve_models, ModelSource};
+pub use offline::{locate, LocateObserver};
+pub use online::OnlineLocator;
