@@ -48,12 +48,12 @@ use super::{AmclEstimate, LaserModel};
 use crate::error::{non_negative, Error, Result};
 use crate::world::grid::OccupancyGrid;
 use crate::world::laser::LaserScan;
-use crate::pipeline::config::{LikelihoodChoice, LocateConfig, LocateStats, Method};
+use crate::pipeline::ble_model::BleModel;
+use crate::pipeline::config::{LocateConfig, LocateStats, Method};
 use crate::pipeline::online::OnlineLocator;
 use crate::pf::estimate::{estimate, Estimate, EstimateKind};
 use crate::pf::{
-    BeaconObs, MeasurementModel, MotionModel, OdomDelta, ParticleSource, Particles, RangeGaussian, RssiLogNormal,
-    RssiThroughWalls, UpdateGate,
+    BeaconObs, MeasurementModel, MotionModel, OdomDelta, ParticleSource, Particles, UpdateGate,
 };
 use crate::{wrap_angle, Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, SeededRng};
 
@@ -259,42 +259,6 @@ pub struct FusedOutcome {
     pub n_particles: usize,
 }
 
-/// The BLE likelihood on AMCL's particles, as the BLE filter's.
-enum BleModel {
-    Range(RangeGaussian),
-    Rssi(RssiLogNormal),
-    Walls(RssiLogNormal, Option<Arc<crate::world::FloorPlan>>, Option<f64>),
-}
-
-impl BleModel {
-    fn from_config(cfg: &LocateConfig) -> Result<Self> {
-        Ok(match cfg.pf.likelihood {
-            LikelihoodChoice::Range { sigma_m, sigma_rel } => BleModel::Range(RangeGaussian::new(sigma_m, sigma_rel)?),
-            LikelihoodChoice::Rssi { sigma_db, outlier_weight } => {
-                let base = RssiLogNormal::new(sigma_db, outlier_weight, 60.0)?;
-                match (&cfg.pf.walls, cfg.pf.detection_floor_dbm) {
-                    (None, None) => BleModel::Rssi(base),
-                    (w, f) => BleModel::Walls(base, w.clone(), f),
-                }
-            }
-        })
-    }
-
-    fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
-        match self {
-            BleModel::Range(m) => m.weigh(p, obs),
-            BleModel::Rssi(m) => m.weigh(p, obs),
-            BleModel::Walls(base, plan, floor) => {
-                let obstacles: &dyn crate::world::Obstacles = match plan {
-                    Some(p) => &**p,
-                    None => &crate::world::NoObstacles,
-                };
-                RssiThroughWalls { base: *base, obstacles, detection_floor_dbm: *floor }.weigh(p, obs)
-            }
-        }
-    }
-}
-
 /// The BLE side: the BLE-only filter and the AMCL weighing.
 struct Ble {
     locator: OnlineLocator,
@@ -363,7 +327,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                 let locator = OnlineLocator::new(beacons, models, &[], Method::ParticleFilter, &lc, true)?;
                 Some(Ble {
                     locator,
-                    model: BleModel::from_config(&lc)?,
+                    model: BleModel::from_settings(&lc.pf)?,
                     receiver_z_m: lc.receiver_z_m,
                     obs: Vec::with_capacity(beacons.len()),
                     out: Vec::new(),

@@ -193,6 +193,12 @@ struct RssiConsts {
     slope: f64,
 }
 
+/// The width of [`RssiLogNormal`]'s uniform outlier term the pipeline
+/// uses, dB: a reading anywhere in a 60 dB window (about the span between a
+/// beacon at arm's length and one at the edge of hearing) is equally likely
+/// as an outlier.
+pub const OUTLIER_SPAN_DB: f64 = 60.0;
+
 impl RssiLogNormal {
     /// A validated model.
     pub fn new(sigma_db: f64, outlier_weight: f64, outlier_span_db: f64) -> Result<Self> {

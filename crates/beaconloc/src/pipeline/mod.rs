@@ -3,12 +3,14 @@
 //! engine every consumer feeds ([`online`]), the offline loop over a
 //! scenario ([`offline`]) and accuracy against ground truth ([`metrics`]).
 
+pub mod ble_model;
 pub mod config;
 pub mod metrics;
 pub mod models;
 pub mod offline;
 pub mod online;
 
+pub use ble_model::BleModel;
 pub use config::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings};
 pub use models::{resolve_models, ModelSource};
 pub use offline::{locate, LocateObserver};

@@ -48,9 +48,10 @@
 use crate::error::{Error, Result};
 use crate::rssi::filter::{FilterBank, FilteredRssi};
 use crate::fix::fingerprint::{self, KnnConfig, RadioMap};
-use crate::pipeline::config::{label, LikelihoodChoice, LocateConfig, LocateStats, Method, MotionChoice};
+use super::ble_model::BleModel;
+use super::config::{label, LocateConfig, LocateStats, Method, MotionChoice};
 use crate::pf::{
-    BeaconObs, BookOdometry, OdomDelta, ParticleFilter, Particles, RandomWalk, RangeGaussian, RssiLogNormal,
+    BeaconObs, BookOdometry, OdomDelta, ParticleFilter, Particles, RandomWalk,
     ThesisOdometry, UniformBox,
 };
 use crate::fix::trilat::{self, RangeObs, TrilatConfig};
@@ -112,18 +113,11 @@ impl AnyMotion {
     }
 }
 
-enum AnyLikelihood {
-    Range(RangeGaussian),
-    Rssi(RssiLogNormal),
-    /// With walls and/or conditioned on detection.
-    RssiWalls(RssiLogNormal, Option<std::sync::Arc<crate::world::FloorPlan>>, Option<f64>),
-}
-
 struct PfState {
     pf: ParticleFilter,
     rng: SeededRng,
     source: UniformBox,
-    likelihood: AnyLikelihood,
+    likelihood: BleModel,
     walk: AnyMotion,
     motion: Option<AnyMotion>,
     gate: crate::pf::UpdateGate,
@@ -447,16 +441,7 @@ impl PfState {
             Some((pose, sigma_xy, sigma_theta)) => pf.init_gaussian(pose, sigma_xy, sigma_theta, &mut rng)?,
             None => pf.init_uniform(lo, hi, &mut rng)?,
         }
-        let likelihood = match st.likelihood {
-            LikelihoodChoice::Range { sigma_m, sigma_rel } => AnyLikelihood::Range(RangeGaussian::new(sigma_m, sigma_rel)?),
-            LikelihoodChoice::Rssi { sigma_db, outlier_weight } => {
-                let base = RssiLogNormal::new(sigma_db, outlier_weight, 60.0)?;
-                match (&st.walls, st.detection_floor_dbm) {
-                    (None, None) => AnyLikelihood::Rssi(base),
-                    (walls, floor) => AnyLikelihood::RssiWalls(base, walls.clone(), floor),
-                }
-            }
-        };
+        let likelihood = BleModel::from_settings(st)?;
         let walk = AnyMotion::Walk(RandomWalk::new(st.random_walk_sigma_m, 0.5)?);
         let motion = if with_odometry {
             Some(match st.motion {
@@ -533,18 +518,7 @@ impl PfState {
         }
         self.fresh.iter_mut().for_each(|f| *f = false);
         if !self.obs.is_empty() {
-            let outcome = match &self.likelihood {
-                AnyLikelihood::Range(l) => self.pf.update(l, &self.obs, &self.source, &mut self.rng),
-                AnyLikelihood::Rssi(l) => self.pf.update(l, &self.obs, &self.source, &mut self.rng),
-                AnyLikelihood::RssiWalls(base, plan, floor) => {
-                    let obstacles: &dyn crate::world::Obstacles = match plan {
-                        Some(p) => &**p,
-                        None => &crate::world::NoObstacles,
-                    };
-                    let l = crate::pf::RssiThroughWalls { base: *base, obstacles, detection_floor_dbm: *floor };
-                    self.pf.update(&l, &self.obs, &self.source, &mut self.rng)
-                }
-            };
+            let outcome = self.pf.update(&self.likelihood, &self.obs, &self.source, &mut self.rng);
             if outcome.recovered {
                 stats.pf_weight_resets += 1;
             }
