@@ -138,7 +138,7 @@ fn bench_fused(c: &mut Criterion) {
             initial_pose: Some((Pose2::new(5.0, 6.0, 0.0), 0.3, 0.2)),
             ..FusedConfig::default()
         };
-        let motion = BookOdometry::new([0.2; 4]).unwrap();
+        let motion = BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap();
         let mut loc = FusedLocalizer::new(g.clone(), field, motion, &beacons, &models, &LocateConfig::default(), cfg).unwrap();
         // Back and forth along x by 0.3 m per step: every scan updates.
         let scans = [scan_at(&g, Pose2::new(5.0, 6.0, 0.0), 0.0), scan_at(&g, Pose2::new(5.3, 6.0, 0.0), 0.0)];

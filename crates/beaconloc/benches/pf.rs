@@ -37,7 +37,7 @@ fn particles(n: usize) -> Particles {
 
 fn bench_predict(c: &mut Criterion) {
     let delta = OdomDelta::between(Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.3, 0.05, 0.1));
-    let thesis = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005]).unwrap();
+    let thesis = ThesisOdometry::new(beaconloc::pf::motion::THESIS_ALPHA).unwrap();
     let walk = RandomWalk::new(0.1, 0.05).unwrap();
     let mut g = c.benchmark_group("predict");
     for n in SIZES {
@@ -99,7 +99,7 @@ fn bench_resample(c: &mut Criterion) {
 fn bench_full_step(c: &mut Criterion) {
     let obs = beacons_obs();
     let delta = OdomDelta::between(Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.3, 0.05, 0.1));
-    let motion = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005]).unwrap();
+    let motion = ThesisOdometry::new(beaconloc::pf::motion::THESIS_ALPHA).unwrap();
     let range = RangeGaussian::new(0.3, 0.1).unwrap();
     let rssi = RssiLogNormal::new(4.0, 0.05, 60.0).unwrap();
     let room = UniformBox::new(Point2::new(0.0, 0.0), Point2::new(10.0, 10.0)).unwrap();

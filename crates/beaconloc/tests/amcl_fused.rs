@@ -50,7 +50,7 @@ fn truth(t: f64) -> Pose2 {
 fn run(mode: FusionMode, amcl: AmclConfig, seed: u64) -> (Vec<(f64, f64)>, u64, FusedLocalizerT) {
     let g = Arc::new(twin_rooms());
     let field = LikelihoodField::new(&g, LikelihoodFieldConfig::default()).unwrap();
-    let motion = BookOdometry::new([0.2, 0.2, 0.2, 0.2]).unwrap();
+    let motion = BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap();
     let bs = beacons();
     let model = PathLossModel::new(-59.0, 2.0).unwrap();
     let models = vec![model; bs.len()];
@@ -123,7 +123,7 @@ fn fused_recovers_from_the_kidnapping_laser_only_does_not() {
 fn bad_input_is_a_counted_skip() {
     let g = Arc::new(twin_rooms());
     let field = LikelihoodField::new(&g, LikelihoodFieldConfig::default()).unwrap();
-    let motion = BookOdometry::new([0.2; 4]).unwrap();
+    let motion = BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap();
     let bs = beacons();
     let models = vec![PathLossModel::new(-59.0, 2.0).unwrap(); bs.len()];
     let cfg = FusedConfig { initial_pose: Some((Pose2::new(2.0, 2.0, 0.0), 0.2, 0.1)), ..FusedConfig::default() };
@@ -171,7 +171,7 @@ fn bad_input_is_a_counted_skip() {
     // Laser-only ignores RSSI, counted.
     let field = LikelihoodField::new(&g, LikelihoodFieldConfig::default()).unwrap();
     let lo = FusedConfig { mode: FusionMode::LaserOnly, ..FusedConfig::default() };
-    let mut l = FusedLocalizer::new(g, field, BookOdometry::new([0.2; 4]).unwrap(), &[], &[], &LocateConfig::default(), lo).unwrap();
+    let mut l = FusedLocalizer::new(g, field, BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap(), &[], &[], &LocateConfig::default(), lo).unwrap();
     l.push_rssi(RssiSample { t_s: 0.0, beacon: 0, rssi_dbm: -60.0 });
     assert_eq!(l.stats().ignored_rssi, 1);
     assert_eq!(l.name(), "amcl");
@@ -185,7 +185,7 @@ fn invalid_fused_configs_are_errors() {
     let models = vec![PathLossModel::new(-59.0, 2.0).unwrap(); bs.len()];
     let mk = |cfg: FusedConfig, bs: &[Beacon], models: &[PathLossModel]| {
         let field = LikelihoodField::new(&g, LikelihoodFieldConfig::default()).unwrap();
-        FusedLocalizer::new(g.clone(), field, BookOdometry::new([0.2; 4]).unwrap(), bs, models, &LocateConfig::default(), cfg).is_err()
+        FusedLocalizer::new(g.clone(), field, BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap(), bs, models, &LocateConfig::default(), cfg).is_err()
     };
     for cfg in [
         FusedConfig { gate_threshold: 0.0, ..FusedConfig::default() },

@@ -32,7 +32,7 @@ fn drive(
         seed,
         ..FusedConfig::default()
     };
-    let motion = BookOdometry::new([0.2, 0.2, 0.2, 0.2]).unwrap();
+    let motion = BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap();
     let mut loc = FusedLocalizer::new(g.clone(), field, motion, &[], &[], &LocateConfig::default(), cfg).unwrap();
     let mut rng = seeded_rng(1000 + seed);
     let spec = LaserSpec::urg_04lx();

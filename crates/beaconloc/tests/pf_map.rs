@@ -112,7 +112,7 @@ fn map_constraint_validates() {
 fn locate_with_a_map_keeps_estimates_in_free_space() {
     use beaconloc::locate::{locate, LocateConfig, Method};
     let cfg_sim = beaconloc::sim::thesis_lab();
-    let noise = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005]).unwrap();
+    let noise = ThesisOdometry::new(beaconloc::pf::motion::THESIS_ALPHA).unwrap();
     let (s, _) = beaconloc::sim::simulate(&cfg_sim, &noise, &mut seeded_rng(5)).unwrap();
     // 0.2 m cells over [-5, 15] x [-5, 15]; free only in [2, 4] x [1, 3].
     let (w, h, r) = (100usize, 100usize, 0.2);

@@ -377,7 +377,7 @@ fn run<M: MeasurementModel>(cfg: PfConfig, meas: &M, steps: usize, jump: Option<
     let mut pf = ParticleFilter::new(cfg).unwrap();
     pf.init_uniform(ROOM.0, ROOM.1, &mut rng).unwrap();
     let room = UniformBox::new(ROOM.0, ROOM.1).unwrap();
-    let motion = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005]).unwrap();
+    let motion = ThesisOdometry::new(beaconloc::pf::motion::THESIS_ALPHA).unwrap();
     let mut errors = Vec::new();
     let mut outcomes = Vec::new();
     for k in 1..=steps {

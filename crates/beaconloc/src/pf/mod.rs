@@ -60,7 +60,7 @@ pub mod walls;
 pub use estimate::{Estimate, EstimateKind};
 pub use map::{FreeSpace, MapConstraint, Restricted};
 pub use measurement::{BeaconObs, MeasurementModel, RangeGaussian, RssiLogNormal};
-pub use motion::{BookOdometry, MotionModel, OdomDelta, RandomWalk, ThesisOdometry};
+pub use motion::{AnyMotion, BookOdometry, MotionModel, OdomDelta, RandomWalk, ThesisOdometry};
 pub use walls::RssiThroughWalls;
 pub use resample::{Multinomial, Resampler, ResamplerKind, Residual, Stratified, Systematic};
 pub use config::PfConfig;

@@ -105,6 +105,28 @@ pub trait MotionModel {
     fn predict<R: rand::Rng + ?Sized>(&self, p: &mut Particles, delta: &OdomDelta, dt_s: f64, rng: &mut R);
 }
 
+/// A motion model chosen at run time (from settings, a flag or a
+/// parameter file): dispatches to the model it holds, once per prediction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnyMotion {
+    /// [`ThesisOdometry`].
+    Thesis(ThesisOdometry),
+    /// [`BookOdometry`].
+    Book(BookOdometry),
+    /// [`RandomWalk`].
+    Walk(RandomWalk),
+}
+
+impl MotionModel for AnyMotion {
+    fn predict<R: rand::Rng + ?Sized>(&self, p: &mut Particles, delta: &OdomDelta, dt_s: f64, rng: &mut R) {
+        match self {
+            AnyMotion::Thesis(m) => m.predict(p, delta, dt_s, rng),
+            AnyMotion::Book(m) => m.predict(p, delta, dt_s, rng),
+            AnyMotion::Walk(m) => m.predict(p, delta, dt_s, rng),
+        }
+    }
+}
+
 /// Particles per block in [`sample_odometry`]: the block's noise fits in L1.
 const NOISE_BLOCK: usize = 256;
 

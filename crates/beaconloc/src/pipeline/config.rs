@@ -6,7 +6,7 @@ use crate::choice::Choice;
 use crate::error::{positive, Error, Result};
 use crate::fix::fingerprint::KnnConfig;
 use crate::fix::trilat::{Solver, TrilatConfig};
-use crate::pf::{EstimateKind, PfConfig, UpdateGate};
+use crate::pf::{AnyMotion, BookOdometry, EstimateKind, PfConfig, ThesisOdometry, UpdateGate};
 use crate::rssi::filter::FilterSpec;
 use crate::Pose2;
 
@@ -128,6 +128,15 @@ impl MotionChoice {
             MotionKind::Thesis => MotionChoice::Thesis(a),
             MotionKind::Book => MotionChoice::Book(a),
         }
+    }
+
+    /// The motion model itself: the one factory the BLE filter, the fused
+    /// filter and the adapters build odometry models with.
+    pub fn model(&self) -> Result<AnyMotion> {
+        Ok(match *self {
+            MotionChoice::Thesis(a) => AnyMotion::Thesis(ThesisOdometry::new(a)?),
+            MotionChoice::Book(a) => AnyMotion::Book(BookOdometry::new(a)?),
+        })
     }
 
     /// Which model this is.

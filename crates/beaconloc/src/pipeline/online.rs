@@ -49,11 +49,8 @@ use crate::error::{Error, Result};
 use crate::rssi::filter::{FilterBank, FilteredRssi};
 use crate::fix::fingerprint::{self, KnnConfig, RadioMap};
 use super::ble_model::BleModel;
-use super::config::{label, LocateConfig, LocateStats, Method, MotionChoice};
-use crate::pf::{
-    BeaconObs, BookOdometry, OdomDelta, ParticleFilter, Particles, RandomWalk,
-    ThesisOdometry, UniformBox,
-};
+use super::config::{label, LocateConfig, LocateStats, Method};
+use crate::pf::{AnyMotion, BeaconObs, OdomDelta, ParticleFilter, Particles, RandomWalk, UniformBox};
 use crate::fix::trilat::{self, RangeObs, TrilatConfig};
 use crate::{Beacon, Cov2, FingerprintRow, OdomSample, PathLossModel, Point2, Pose2, PoseEstimate, RssiSample, SeededRng};
 
@@ -95,22 +92,6 @@ struct PeriodicState {
     tick: Option<f64>,
     previous: Option<Point2>,
     obs: Vec<RangeObs>,
-}
-
-enum AnyMotion {
-    Thesis(ThesisOdometry),
-    Book(BookOdometry),
-    Walk(RandomWalk),
-}
-
-impl AnyMotion {
-    fn predict<R: rand::Rng + ?Sized>(&self, pf: &mut ParticleFilter, d: &OdomDelta, dt: f64, rng: &mut R) {
-        match self {
-            AnyMotion::Thesis(m) => pf.predict(m, d, dt, rng),
-            AnyMotion::Book(m) => pf.predict(m, d, dt, rng),
-            AnyMotion::Walk(m) => pf.predict(m, d, dt, rng),
-        }
-    }
 }
 
 struct PfState {
@@ -444,10 +425,7 @@ impl PfState {
         let likelihood = BleModel::from_settings(st)?;
         let walk = AnyMotion::Walk(RandomWalk::new(st.random_walk_sigma_m, 0.5)?);
         let motion = if with_odometry {
-            Some(match st.motion {
-                MotionChoice::Thesis(a) => AnyMotion::Thesis(ThesisOdometry::new(a)?),
-                MotionChoice::Book(a) => AnyMotion::Book(BookOdometry::new(a)?),
-            })
+            Some(st.motion.model()?)
         } else {
             None
         };
@@ -487,15 +465,8 @@ impl PfState {
             return;
         }
         match (&self.motion, pose, last_pose) {
-            (Some(m), Some(now), Some(prev)) => {
-                m.predict(&mut self.pf, &OdomDelta::between(prev, now), t - last_t, &mut self.rng)
-            }
-            _ => self.walk.predict(
-                &mut self.pf,
-                &OdomDelta { rot1: 0.0, trans: 0.0, rot2: 0.0 },
-                t - last_t,
-                &mut self.rng,
-            ),
+            (Some(m), Some(now), Some(prev)) => self.pf.predict(m, &OdomDelta::between(prev, now), t - last_t, &mut self.rng),
+            _ => self.pf.predict(&self.walk, &OdomDelta { rot1: 0.0, trans: 0.0, rot2: 0.0 }, t - last_t, &mut self.rng),
         }
         self.obs.clear();
         for c in ctx.bank.current(t) {
@@ -545,7 +516,7 @@ mod tests {
     use crate::Scenario;
 
     fn lab(seed: u64) -> Scenario {
-        let noise = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005]).unwrap();
+        let noise = ThesisOdometry::new(crate::pf::motion::THESIS_ALPHA).unwrap();
         simulate(&thesis_lab(), &noise, &mut crate::seeded_rng(seed)).unwrap().0
     }
 

@@ -65,10 +65,10 @@ pub struct OdometryConfig {
 }
 
 impl Default for OdometryConfig {
-    /// The thesis model with `alpha = [0.01, 0.005, 0.01, 0.005]` (the CLI's
+    /// The thesis model with `alpha = THESIS_ALPHA` (the CLI's
     /// default) and no systematic error.
     fn default() -> Self {
-        OdometryConfig { alpha: [0.01, 0.005, 0.01, 0.005], errors: OdometryErrors::default() }
+        OdometryConfig { alpha: crate::pf::motion::THESIS_ALPHA, errors: OdometryErrors::default() }
     }
 }
 
@@ -492,7 +492,7 @@ mod tests {
     use crate::Pose2;
 
     fn run(seed: u64) -> (Scenario, SimTruth) {
-        let noise = ThesisOdometry::new([0.01, 0.005, 0.01, 0.005]).unwrap();
+        let noise = ThesisOdometry::new(crate::pf::motion::THESIS_ALPHA).unwrap();
         simulate(&thesis_lab(), &noise, &mut crate::seeded_rng(seed)).unwrap()
     }
 
