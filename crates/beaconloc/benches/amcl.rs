@@ -12,9 +12,9 @@
 use std::sync::Arc;
 
 use beaconloc::amcl::*;
-use beaconloc::grid::{Cell, OccupancyGrid};
-use beaconloc::laser::{LaserScan, LaserSpec};
-use beaconloc::locate::LocateConfig;
+use beaconloc::world::grid::{Cell, OccupancyGrid};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
+use beaconloc::pipeline::LocateConfig;
 use beaconloc::pf::{BookOdometry, ParticleSource, Particles};
 use beaconloc::{seeded_rng, Beacon, OdomSample, PathLossModel, Point2, Pose2, RssiSample};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};

@@ -7,7 +7,7 @@
 //! random direction from random free points (a random walk of 0.8 m/sqrt(s)
 //! at 4 Hz moves about 0.4 m).
 
-use beaconloc::grid::{Cell, OccupancyGrid};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::{seeded_rng, Point2};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rand::Rng;

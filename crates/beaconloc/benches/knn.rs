@@ -6,7 +6,7 @@
 //! fixed per-point shadowing, so neighbours are spatially coherent as in a
 //! real survey; queries are the RSSI at random positions plus noise.
 
-use beaconloc::fingerprint::{locate, KnnConfig, RadioMap};
+use beaconloc::fix::fingerprint::{locate, KnnConfig, RadioMap};
 use beaconloc::{seeded_rng, PathLossModel, Point2};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::Rng;

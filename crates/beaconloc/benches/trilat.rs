@@ -4,7 +4,7 @@
 //! layouts in a 20 m x 15 m room, range noise sigma = 0.3 m), so the
 //! numbers include the spread of iteration counts of real problems.
 
-use beaconloc::trilat::{solve, RangeObs, Solver, TrilatConfig};
+use beaconloc::fix::trilat::{solve, RangeObs, Solver, TrilatConfig};
 use beaconloc::{seeded_rng, Point2};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::Rng;

@@ -11,7 +11,7 @@
 //! # Example
 //! ```
 //! use beaconloc::choice::Choice;
-//! use beaconloc::locate::LikelihoodKind;
+//! use beaconloc::pipeline::LikelihoodKind;
 //!
 //! assert_eq!("range".parse::<LikelihoodKind>().unwrap(), LikelihoodKind::Range);
 //! assert_eq!(LikelihoodKind::names(), vec!["rssi", "range"]);

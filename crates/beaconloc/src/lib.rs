@@ -13,6 +13,38 @@
 //!
 //! Randomness is always passed in (`&mut impl Rng`); the same seed gives the
 //! same output on every machine.
+//!
+//! # Where things live
+//! - [`world`]: geometry and frames, beacons, the in-memory scenario,
+//!   occupancy grids, laser scans, floor plans and the [`world::Obstacles`]
+//!   trait.
+//! - [`rssi`]: per-beacon filters, the path-loss model, calibration.
+//! - [`fix`]: one-shot fixes: trilateration, fingerprinting (k-NN).
+//! - [`pf`]: the particle filter: particles, motion and measurement models,
+//!   resampling, estimates, map and wall constraints.
+//! - [`amcl`]: laser Monte Carlo localization (nav2_amcl's features), the
+//!   laser + BLE fused localizer and the AMCL supervisor.
+//! - [`pipeline`]: settings and defaults ([`pipeline::LocateConfig`]), the
+//!   one BLE measurement-model factory, the streaming
+//!   [`pipeline::OnlineLocator`], the offline loop and accuracy metrics.
+//! - [`sim`]: the simulator (radio channel, routes, laser, presets); it
+//!   implements the world's traits and is never imported to localize.
+//! - [`choice`]: named settings shared by the CLI and the ROS 2 node.
+//!
+//! # Example
+//! ```
+//! use beaconloc::pipeline::{locate, resolve_models, Calibrate, LocateConfig, Method};
+//! use beaconloc::sim::{simulate, thesis_lab};
+//! use beaconloc::{pf::ThesisOdometry, pf::motion::THESIS_ALPHA, seeded_rng, PathLossModel};
+//!
+//! let (scenario, _) = simulate(&thesis_lab(), &ThesisOdometry::new(THESIS_ALPHA).unwrap(), &mut seeded_rng(1)).unwrap();
+//! let models: Vec<PathLossModel> = resolve_models(&scenario, PathLossModel::new(-59.0, 2.0).unwrap(), Calibrate::PerBeacon)
+//!     .into_iter()
+//!     .map(|(m, _)| m)
+//!     .collect();
+//! let (poses, _stats) = locate(&scenario, Method::ParticleFilter, &models, &LocateConfig::default(), &mut ()).unwrap();
+//! assert!(!poses.is_empty());
+//! ```
 #![deny(missing_docs)]
 
 pub mod amcl;

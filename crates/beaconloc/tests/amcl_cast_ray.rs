@@ -2,7 +2,7 @@
 //! (`segment_crosses_occupied`, Amanatides-Woo): the ray is clear up to the
 //! returned range and enters an occupied cell right after it.
 
-use beaconloc::grid::{Cell, OccupancyGrid};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::Point2;
 use proptest::prelude::*;
 

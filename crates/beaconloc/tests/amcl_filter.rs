@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use amcl_fixtures::*;
 use beaconloc::amcl::{Amcl, AmclConfig, BlePosterior, LaserModel};
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::pf::{GaussianAround, ParticleSource, Particles};
 use beaconloc::{seeded_rng, wrap_angle, Pose2};
 

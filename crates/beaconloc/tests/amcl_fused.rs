@@ -10,8 +10,8 @@ use std::sync::Arc;
 
 use amcl_fixtures::*;
 use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
-use beaconloc::laser::{LaserScan, LaserSpec};
-use beaconloc::locate::LocateConfig;
+use beaconloc::world::laser::{LaserScan, LaserSpec};
+use beaconloc::pipeline::LocateConfig;
 use beaconloc::pf::BookOdometry;
 use beaconloc::{seeded_rng, Beacon, OdomSample, PathLossModel, Point2, Pose2, RssiSample};
 use rand_distr::{Distribution, Normal};

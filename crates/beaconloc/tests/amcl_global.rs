@@ -7,9 +7,9 @@ use std::sync::Arc;
 
 use amcl_fixtures::*;
 use beaconloc::amcl::{Aggregation, AmclConfig, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
-use beaconloc::grid::OccupancyGrid;
-use beaconloc::laser::LaserSpec;
-use beaconloc::locate::LocateConfig;
+use beaconloc::world::grid::OccupancyGrid;
+use beaconloc::world::laser::LaserSpec;
+use beaconloc::pipeline::LocateConfig;
 use beaconloc::pf::BookOdometry;
 use beaconloc::{seeded_rng, OdomSample, Point2, Pose2};
 

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use amcl_fixtures::*;
 use beaconloc::amcl::{kld_bound, Amcl, AmclConfig, LaserModel};
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::{seeded_rng, Pose2};
 use proptest::prelude::*;
 

@@ -1,7 +1,7 @@
 //! Path-loss calibration: exact recovery, outlier rejection, noise
 //! estimation, two-point interpolation, conditioning and polynomial fits.
 
-use beaconloc::calibration::{
+use beaconloc::rssi::calibration::{
     fit_least_squares, fit_polynomial, fit_polynomial_in, fit_pooled, fit_two_point, samples_by_beacon, Conditioning,
     FitMethod, PolyVariable,
 };

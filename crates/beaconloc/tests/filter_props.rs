@@ -1,7 +1,7 @@
 //! RSSI filters: the thesis's step experiment (section 5.4), noise
 //! reduction, irregular sampling, the filter bank, and FilterSpec parsing.
 
-use beaconloc::filter::{AlphaBeta, FilterBank, FilterSpec, Kalman1D, MovingAverage, Recent, RssiFilter};
+use beaconloc::rssi::filter::{AlphaBeta, FilterBank, FilterSpec, Kalman1D, MovingAverage, Recent, RssiFilter};
 use beaconloc::{seeded_rng, Error, PathLossModel};
 use proptest::prelude::*;
 use rand_distr::{Distribution, Normal};

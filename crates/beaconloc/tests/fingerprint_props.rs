@@ -1,6 +1,6 @@
 //! Fingerprinting: radio-map construction and k-nearest-neighbour fixes.
 
-use beaconloc::fingerprint::{locate, KnnConfig, RadioMap, WEIGHT_EPS_DB};
+use beaconloc::fix::fingerprint::{locate, KnnConfig, RadioMap, WEIGHT_EPS_DB};
 use beaconloc::{seeded_rng, Error, FingerprintRow, PathLossModel, Point2};
 use proptest::prelude::*;
 use rand::Rng;

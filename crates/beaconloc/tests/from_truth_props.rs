@@ -1,9 +1,9 @@
 //! Properties of calibration from known poses
-//! (`beaconloc::calibration::from_truth`): noise-free readings give back
+//! (`beaconloc::rssi::calibration::from_truth`): noise-free readings give back
 //! the parameters that made them, whatever the loss; a shift of every
 //! receiver offset is absorbed by the reference receiver.
 
-use beaconloc::calibration::from_truth::{fit_from_truth, FromTruthConfig, RobustLoss, TruthReading};
+use beaconloc::rssi::calibration::from_truth::{fit_from_truth, FromTruthConfig, RobustLoss, TruthReading};
 use proptest::prelude::*;
 
 fn readings(beacons: &[(f64, f64)], offsets: &[f64], distances: &[f64]) -> Vec<TruthReading> {

@@ -1,8 +1,8 @@
-//! Properties of occupancy grids (`beaconloc::grid`): world <-> cell
+//! Properties of occupancy grids (`beaconloc::world::grid`): world <-> cell
 //! round trips, segment traversal against dense sampling, and the exact
 //! distance transform against brute force.
 
-use beaconloc::grid::{Cell, OccupancyGrid};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::Point2;
 use proptest::prelude::*;
 

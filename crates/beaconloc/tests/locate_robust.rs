@@ -1,9 +1,9 @@
 //! The pipeline on hostile scenarios: never a panic, never a NaN pose, and
 //! every refusal counted.
 
-use beaconloc::locate::{locate, LocateConfig, Method};
+use beaconloc::pipeline::{locate, LocateConfig, Method};
 use beaconloc::pf::PfConfig;
-use beaconloc::trilat::Solver;
+use beaconloc::fix::trilat::Solver;
 use beaconloc::{Beacon, OdomSample, PathLossModel, Pose2, RssiSample, Scenario};
 use proptest::prelude::*;
 

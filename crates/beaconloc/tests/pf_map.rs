@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use beaconloc::grid::{Cell, OccupancyGrid};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::pf::*;
 use beaconloc::{seeded_rng, PathLossModel, Point2, Pose2};
 use proptest::prelude::*;
@@ -110,7 +110,7 @@ fn map_constraint_validates() {
 /// lie inside it (a mean of points in a convex set stays in it).
 #[test]
 fn locate_with_a_map_keeps_estimates_in_free_space() {
-    use beaconloc::locate::{locate, LocateConfig, Method};
+    use beaconloc::pipeline::{locate, LocateConfig, Method};
     let cfg_sim = beaconloc::sim::thesis_lab();
     let noise = ThesisOdometry::new(beaconloc::pf::motion::THESIS_ALPHA).unwrap();
     let (s, _) = beaconloc::sim::simulate(&cfg_sim, &noise, &mut seeded_rng(5)).unwrap();

@@ -1,6 +1,6 @@
 //! Property tests of the trilateration solvers through the public API.
 
-use beaconloc::trilat::{solve, solve_from, NoFix, RangeObs, Solver, TrilatConfig};
+use beaconloc::fix::trilat::{solve, solve_from, NoFix, RangeObs, Solver, TrilatConfig};
 use beaconloc::{seeded_rng, Cov2, Point2};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;

@@ -30,8 +30,8 @@
 //! ```
 //! use std::sync::Arc;
 //! use beaconloc::amcl::{Amcl, AmclConfig, LikelihoodField, LikelihoodFieldConfig};
-//! use beaconloc::grid::{Cell, OccupancyGrid};
-//! use beaconloc::laser::{LaserScan, LaserSpec};
+//! use beaconloc::world::grid::{Cell, OccupancyGrid};
+//! use beaconloc::world::laser::{LaserScan, LaserSpec};
 //! use beaconloc::{seeded_rng, Point2, Pose2};
 //! // A 4 x 3 m room of 0.1 m cells with walls all round.
 //! let (w, h) = (40, 30);

@@ -30,7 +30,7 @@
 //! BLE heading and its own variance are used.
 //!
 //! ```
-//! use beaconloc::supervisor::{Supervisor, SupervisorConfig};
+//! use beaconloc::amcl::supervisor::{Supervisor, SupervisorConfig};
 //! use beaconloc::{Cov2, Pose2};
 //! let mut sup = Supervisor::new(SupervisorConfig::default())?;
 //! let tight = Cov2 { xx: 0.01, yy: 0.01, xy: 0.0 };
@@ -114,7 +114,7 @@ pub fn mahalanobis(a: Point2, a_cov: Cov2, b: Point2, b_cov: Cov2) -> Option<f64
 /// `1 - exp(-g^2 / 2)` (g = 3: 98.9 %).
 ///
 /// ```
-/// use beaconloc::supervisor::DisagreementGate;
+/// use beaconloc::amcl::supervisor::DisagreementGate;
 /// let mut g = DisagreementGate::new(3.0, 2.0, 5.0)?;
 /// assert!(!g.step(0.0, 9.0)); // disagreement starts
 /// assert!(!g.step(1.0, 9.0));

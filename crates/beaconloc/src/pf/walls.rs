@@ -28,7 +28,7 @@ use crate::Point2;
 ///
 /// ```
 /// use beaconloc::pf::{BeaconObs, MeasurementModel, RssiLogNormal, RssiThroughWalls};
-/// use beaconloc::sim::{FloorPlan, Material, Wall};
+/// use beaconloc::world::{FloorPlan, Material, Wall};
 /// use beaconloc::{PathLossModel, Point2};
 /// let mut plan = FloorPlan::default();
 /// plan.add_wall(Wall::of(Material::Brick, Point2::new(5.0, -10.0), Point2::new(5.0, 10.0)).unwrap());

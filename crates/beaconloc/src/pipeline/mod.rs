@@ -11,7 +11,7 @@ pub mod offline;
 pub mod online;
 
 pub use ble_model::BleModel;
-pub use config::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings};
+pub use config::{label, Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings};
 pub use models::{resolve_models, ModelSource};
 pub use offline::{locate, LocateObserver};
 pub use online::OnlineLocator;

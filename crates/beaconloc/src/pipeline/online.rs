@@ -24,8 +24,8 @@
 //!
 //! # Example
 //! ```
-//! use beaconloc::locate::{LocateConfig, Method};
-//! use beaconloc::online::OnlineLocator;
+//! use beaconloc::pipeline::{LocateConfig, Method};
+//! use beaconloc::pipeline::online::OnlineLocator;
 //! use beaconloc::{Beacon, PathLossModel, RssiSample};
 //!
 //! let beacons = vec![Beacon::new("A", 0.0, 0.0), Beacon::new("B", 5.0, 0.0), Beacon::new("C", 0.0, 5.0)];

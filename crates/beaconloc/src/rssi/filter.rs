@@ -80,7 +80,7 @@ pub const MAX_MOVING_AVERAGE_N: usize = 10_000;
 /// Reference: thesis eq. 4.1.
 ///
 /// ```
-/// use beaconloc::filter::{MovingAverage, RssiFilter};
+/// use beaconloc::rssi::filter::{MovingAverage, RssiFilter};
 /// let mut f = MovingAverage::new(2).unwrap();
 /// f.update(0.0, -60.0);
 /// assert_eq!(f.update(1.0, -70.0), -65.0);
@@ -167,7 +167,7 @@ impl RssiFilter for MovingAverage {
 /// "settings 2" a = 0.15, b = 0.005 (section 5.4).
 ///
 /// ```
-/// use beaconloc::filter::{AlphaBeta, RssiFilter};
+/// use beaconloc::rssi::filter::{AlphaBeta, RssiFilter};
 /// let mut f = AlphaBeta::new(0.35, 0.02).unwrap();
 /// assert_eq!(f.update(0.0, -59.0), -59.0);
 /// let v = f.update(1.0, -65.0);
@@ -286,7 +286,7 @@ impl RssiFilter for AlphaBeta {
 /// Probabilistic Robotics, p. 42 (Table 3.1), in one dimension.
 ///
 /// ```
-/// use beaconloc::filter::{Kalman1D, RssiFilter};
+/// use beaconloc::rssi::filter::{Kalman1D, RssiFilter};
 /// let mut f = Kalman1D::new(1.0, 9.0).unwrap();
 /// f.update(0.0, -60.0);
 /// let v = f.update(1.0, -66.0);
@@ -367,7 +367,7 @@ impl RssiFilter for Kalman1D {
 /// `probabilistic`) and section 5.4 (the alpha-beta settings).
 ///
 /// ```
-/// use beaconloc::filter::FilterSpec;
+/// use beaconloc::rssi::filter::FilterSpec;
 /// let s: FilterSpec = "ab:0.15:0.005".parse().unwrap();
 /// assert_eq!(s, FilterSpec::AlphaBeta { a: 0.15, b: 0.005 });
 /// assert_eq!(s.to_string(), "alpha-beta:0.15:0.005");
@@ -510,7 +510,7 @@ pub struct FilteredRssi {
 /// Reference: thesis section 4.2.2 (`rssi2distance`).
 ///
 /// ```
-/// use beaconloc::filter::{FilterBank, FilterSpec};
+/// use beaconloc::rssi::filter::{FilterBank, FilterSpec};
 /// let mut bank = FilterBank::new(FilterSpec::Recent, 2, 5.0).unwrap();
 /// bank.push(1, 0.0, -70.0).unwrap();
 /// assert_eq!(bank.current(3.0).len(), 1);

@@ -232,7 +232,7 @@ impl Room {
 /// Reference: COST 231 multi-wall model (Damosso 1999, section 4.7).
 ///
 /// ```
-/// use beaconloc::sim::{Door, FloorPlan, Material, Obstacles, Side};
+/// use beaconloc::world::{Door, FloorPlan, Material, Obstacles, Side};
 /// use beaconloc::Point2;
 /// let mut plan = FloorPlan::default();
 /// let door = Door { side: Side::East, offset_m: 1.0, width_m: 1.0 };

@@ -15,7 +15,7 @@
 //! transform).
 //!
 //! ```
-//! use beaconloc::grid::{Cell, OccupancyGrid};
+//! use beaconloc::world::grid::{Cell, OccupancyGrid};
 //! use beaconloc::Point2;
 //! // 3 x 1 cells of 1 m, the middle one a wall.
 //! let g = OccupancyGrid::new(1.0, Point2::new(0.0, 0.0), 3, 1,

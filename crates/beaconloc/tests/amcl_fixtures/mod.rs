@@ -4,8 +4,8 @@
 //! simulator of `beaconloc::sim` is another module's job).
 #![allow(dead_code)]
 
-use beaconloc::grid::{Cell, OccupancyGrid};
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::{wrap_angle, Point2, Pose2};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};

@@ -30,7 +30,7 @@
 //! range is taken as horizontal.
 //!
 //! ```
-//! use beaconloc::trilat::{solve, RangeObs, Solver, TrilatConfig};
+//! use beaconloc::fix::trilat::{solve, RangeObs, Solver, TrilatConfig};
 //! use beaconloc::Point2;
 //! let truth = Point2::new(2.0, 3.0);
 //! let beacons = [Point2::new(0.0, 0.0), Point2::new(8.0, 0.0), Point2::new(0.0, 6.0)];
@@ -94,7 +94,7 @@ impl RangeObs {
 /// `levenberg-marquardt` (`lm`) or `lbfgs`.
 ///
 /// ```
-/// use beaconloc::trilat::Solver;
+/// use beaconloc::fix::trilat::Solver;
 /// assert_eq!("gn".parse::<Solver>().unwrap(), Solver::GaussNewton);
 /// assert_eq!(Solver::LevenbergMarquardt.to_string(), "levenberg-marquardt");
 /// assert!("simplex".parse::<Solver>().is_err());

@@ -27,7 +27,7 @@
 //! (Holland and Welsch 1977); thesis eq. 2.9-2.12 for the model.
 //!
 //! ```
-//! use beaconloc::calibration::from_truth::{fit_from_truth, FromTruthConfig, TruthReading};
+//! use beaconloc::rssi::calibration::from_truth::{fit_from_truth, FromTruthConfig, TruthReading};
 //! let mut readings = Vec::new();
 //! for (i, d) in [1.0f64, 2.0, 3.0, 5.0, 8.0].iter().enumerate() {
 //!     for r in 0..2 {

@@ -553,7 +553,7 @@ pub fn fit_polynomial(samples: &[(f64, f64)], order: usize) -> Result<Polynomial
 /// Reference: thesis eq. 2.3-2.5.
 ///
 /// ```
-/// use beaconloc::calibration::fit_polynomial;
+/// use beaconloc::rssi::calibration::fit_polynomial;
 /// let s: Vec<(f64, f64)> = (1..=8).map(|i| { let d = i as f64 * 0.5; (d, -50.0 - 4.0 * d + 0.2 * d * d) }).collect();
 /// let p = fit_polynomial(&s, 2).unwrap();
 /// assert!((p.coeffs[1] + 4.0).abs() < 1e-9 && (p.rssi_at(3.0) - (-60.2)).abs() < 1e-9);
