@@ -310,9 +310,10 @@ fn docs_use_one_way_to_invoke_and_never_point_at_shared() {
                 problems.push(format!("{} line {}: invoke the binary as `beaconloc ...`", name(&page), b.line));
             }
             if !b.is_no_run() {
-                for l in s.lines().filter(|l| !l.trim_start().starts_with('#')) {
+                // Only the lines that invoke the binary: a heredoc may hold YAML.
+                for l in s.lines().filter(|l| !subcommands(l).is_empty()) {
                     let code = l.split(" #").next().unwrap_or("");
-                    if code.contains(" [") || code.contains("SCENARIO") || code.contains("|pf") {
+                    if code.contains(" [") || code.contains("SCENARIO") || has_choice_template(code) {
                         problems.push(format!("{} line {}: a template in a runnable block: `{}`", name(&page), b.line, l.trim()));
                     }
                 }
@@ -320,6 +321,12 @@ fn docs_use_one_way_to_invoke_and_never_point_at_shared() {
         }
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// `a|b` with no spaces around the bar: a choice template, not a pipe.
+fn has_choice_template(code: &str) -> bool {
+    let c: Vec<char> = code.chars().collect();
+    c.windows(3).any(|w| w[1] == '|' && w[0].is_alphanumeric() && (w[2].is_alphanumeric() || w[2] == '-'))
 }
 
 #[test]
@@ -332,5 +339,7 @@ fn the_block_reader_reads_sh_and_console_blocks() {
     assert!(b[1].is_no_run() && b[1].is_shell());
     assert_eq!(b[1].script(), "beaconloc scan \\\n  --duration 1\n");
     assert!(!b[2].is_shell());
+    assert!(has_choice_template("beaconloc locate x --method pf|trilat"));
+    assert!(!has_choice_template("beaconloc locate x || code=$?; beaconloc demo | head"));
     assert_eq!(subcommands("mkdir -p out && beaconloc locate x --out y # c\ncargo run --release -p beaconloc-cli -- demo"), ["locate", "demo"]);
 }
