@@ -323,6 +323,27 @@ fn docs_use_one_way_to_invoke_and_never_point_at_shared() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
+#[test]
+fn relative_links_point_at_files_that_exist() {
+    let mut problems = Vec::new();
+    for page in pages().into_iter().chain([repo().join("examples/README.md")]) {
+        let text = read(&page);
+        for (_, rest) in text.match_indices("](").map(|(i, _)| ((), &text[i + 2..])) {
+            let Some(end) = rest.find(')') else { continue };
+            let target = &rest[..end];
+            if target.starts_with("http") || target.starts_with('#') || target.is_empty() {
+                continue;
+            }
+            let file = target.split('#').next().unwrap_or(target);
+            let dir = page.parent().expect("page folder");
+            if !dir.join(file).exists() {
+                problems.push(format!("{}: link to {target}, which does not exist", name(&page)));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
 /// `a|b` with no spaces around the bar: a choice template, not a pipe.
 fn has_choice_template(code: &str) -> bool {
     let c: Vec<char> = code.chars().collect();
