@@ -12,6 +12,7 @@ use clap::Args;
 use tokio::sync::mpsc;
 
 use beaconloc::locate::{resolve_models, Method};
+use beaconloc::merge::{merge, Event};
 use beaconloc::online::OnlineLocator;
 use beaconloc::{Beacon, OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 use beaconloc_ble::Scanner;
@@ -153,22 +154,18 @@ pub async fn drive(loc: &mut OnlineLocator, rx: &mut mpsc::Receiver<Input>, sink
     Ok(())
 }
 
-/// A scenario's samples in the order `locate` feeds them (RSSI at or before
-/// an odometry sample first), paced at `speed` x recorded time (`None`: as
+/// A scenario's samples in the order `locate` feeds them
+/// ([`beaconloc::merge`]: RSSI at or before an odometry sample first), paced at `speed` x recorded time (`None`: as
 /// fast as possible). Between samples the clock advances in 0.1 s steps of
 /// wall time; it never passes the next sample, so the poses do not depend
 /// on the speed.
 pub async fn replay_source(s: &Scenario, speed: Option<f64>, tx: mpsc::Sender<Input>) {
-    let mut items = Vec::with_capacity(s.rssi.len() + s.odom.len());
-    let mut next = 0;
-    for o in &s.odom {
-        while next < s.rssi.len() && s.rssi[next].t_s <= o.t_s {
-            items.push(Input::Rssi(s.rssi[next]));
-            next += 1;
-        }
-        items.push(Input::Odom(*o));
-    }
-    items.extend(s.rssi[next..].iter().map(|r| Input::Rssi(*r)));
+    let items: Vec<Input> = merge(&s.rssi, &s.odom)
+        .map(|e| match e {
+            Event::Rssi(r) => Input::Rssi(r),
+            Event::Odom(o) => Input::Odom(o),
+        })
+        .collect();
     let time = |i: &Input| match i {
         Input::Rssi(r) => r.t_s,
         Input::Odom(o) => o.t_s,

@@ -4,8 +4,9 @@
 //! Requires: a scenario whose series are sorted by time (as
 //! `beaconloc_io::read_scenario` returns them).
 //!
-//! Order: every RSSI sample at or before an odometry sample goes in before
-//! it, then the odometry sample, as [`beaconloc::locate::locate`] feeds the
+//! Order: the localizer's inputs in [`beaconloc::merge`] order (every RSSI
+//! sample at or before an odometry sample goes in before it), as
+//! [`beaconloc::locate::locate`] feeds the
 //! [`beaconloc::online::OnlineLocator`], so the replay gives the poses the
 //! offline pipeline gives. Truth samples go in at their time; they do not
 //! reach the localizer.
@@ -20,56 +21,50 @@
 
 use std::time::{Duration, Instant};
 
-use beaconloc::Scenario;
+use beaconloc::merge::{self, merge};
+use beaconloc::{OdomSample, RssiSample, Scenario, TruthSample};
 
 use crate::Error;
 
-/// One sample of the scenario, by index into its series.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// One sample of the scenario, by value.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
-    /// `Scenario::rssi[i]`.
-    Rssi(usize),
-    /// `Scenario::odom[i]`.
-    Odom(usize),
-    /// `Scenario::truth[i]`.
-    Truth(usize),
+    /// An RSSI sample, for the localizer.
+    Rssi(RssiSample),
+    /// An odometry sample, for the localizer.
+    Odom(OdomSample),
+    /// A truth sample, for the view only.
+    Truth(TruthSample),
 }
 
 impl Event {
     /// The sample's time, s.
-    pub fn t_s(&self, s: &Scenario) -> f64 {
-        match *self {
-            Event::Rssi(i) => s.rssi[i].t_s,
-            Event::Odom(i) => s.odom[i].t_s,
-            Event::Truth(i) => s.truth[i].t_s,
+    pub fn t_s(&self) -> f64 {
+        match self {
+            Event::Rssi(r) => r.t_s,
+            Event::Odom(o) => o.t_s,
+            Event::Truth(t) => t.t_s,
         }
     }
 }
 
-/// Every sample of `s` in replay order (see the module docs).
+/// Every sample of `s` in replay order (see the module docs): the
+/// localizer's inputs in [`beaconloc::merge`] order, truth merged in.
 pub fn events(s: &Scenario) -> Vec<Event> {
-    let mut localizer = Vec::with_capacity(s.rssi.len() + s.odom.len());
-    let mut next = 0usize;
-    for (j, o) in s.odom.iter().enumerate() {
-        while next < s.rssi.len() && s.rssi[next].t_s <= o.t_s {
-            localizer.push(Event::Rssi(next));
-            next += 1;
-        }
-        localizer.push(Event::Odom(j));
-    }
-    localizer.extend((next..s.rssi.len()).map(Event::Rssi));
-    // Truth goes in before the first localizer sample later than it.
-    let mut out = Vec::with_capacity(localizer.len() + s.truth.len());
-    let mut k = 0usize;
-    for e in localizer {
-        let t = e.t_s(s);
-        while k < s.truth.len() && s.truth[k].t_s <= t {
-            out.push(Event::Truth(k));
-            k += 1;
+    let mut out = Vec::with_capacity(s.rssi.len() + s.odom.len() + s.truth.len());
+    let mut truth = s.truth.iter().peekable();
+    for e in merge(&s.rssi, &s.odom) {
+        let e = match e {
+            merge::Event::Rssi(r) => Event::Rssi(r),
+            merge::Event::Odom(o) => Event::Odom(o),
+        };
+        // Truth goes in before the first localizer sample later than it.
+        while let Some(t) = truth.next_if(|t| t.t_s <= e.t_s()) {
+            out.push(Event::Truth(*t));
         }
         out.push(e);
     }
-    out.extend((k..s.truth.len()).map(Event::Truth));
+    out.extend(truth.map(|t| Event::Truth(*t)));
     out
 }
 
@@ -148,7 +143,7 @@ pub fn time_offset_s(s: &Scenario) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use beaconloc::{Beacon, OdomSample, Pose2, RssiSample, TruthSample};
+    use beaconloc::{Beacon, Pose2};
 
     fn scenario(rssi: &[f64], odom: &[f64], truth: &[f64]) -> Scenario {
         Scenario {
@@ -164,7 +159,8 @@ mod tests {
     fn rssi_at_an_odometry_time_goes_first() {
         let s = scenario(&[0.0, 0.5, 1.0, 1.5], &[0.5, 1.2], &[]);
         use Event::*;
-        assert_eq!(events(&s), [Rssi(0), Rssi(1), Odom(0), Rssi(2), Odom(1), Rssi(3)]);
+        let (r, o) = (&s.rssi, &s.odom);
+        assert_eq!(events(&s), [Rssi(r[0]), Rssi(r[1]), Odom(o[0]), Rssi(r[2]), Odom(o[1]), Rssi(r[3])]);
     }
 
     #[test]
@@ -172,9 +168,12 @@ mod tests {
         let s = scenario(&[0.1, 0.2, 0.9], &[0.2, 0.5], &[0.0, 0.2, 0.6, 2.0]);
         let ev = events(&s);
         assert_eq!(ev.len(), 3 + 2 + 4);
-        let times: Vec<f64> = ev.iter().map(|e| e.t_s(&s)).collect();
+        let times: Vec<f64> = ev.iter().map(Event::t_s).collect();
         assert!(times.windows(2).all(|w| w[0] <= w[1]), "{times:?}");
-        assert_eq!(ev.last(), Some(&Event::Truth(3)));
+        assert_eq!(ev.last(), Some(&Event::Truth(s.truth[3])));
+        // Truth at a localizer sample's time goes before it.
+        assert_eq!(ev[..2], [Event::Truth(s.truth[0]), Event::Rssi(s.rssi[0])]);
+        assert_eq!(ev[2..4], [Event::Truth(s.truth[1]), Event::Rssi(s.rssi[1])]);
     }
 
     #[test]

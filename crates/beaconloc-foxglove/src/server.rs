@@ -353,9 +353,9 @@ impl LiveView {
         }
         let evs = events(s);
         let off = time_offset_s(s);
-        let t_first = evs.first().map_or(0.0, |e| e.t_s(s));
+        let t_first = evs.first().map_or(0.0, Event::t_s);
         let t_last_rssi = s.rssi[s.rssi.len() - 1].t_s;
-        let t_end = evs.last().map_or(0.0, |e| e.t_s(s));
+        let t_end = evs.last().map_or(0.0, Event::t_s);
         let filter = rc.cfg.filter.label();
         let mut report = ReplayReport { data_s: t_end - t_first, ..ReplayReport::default() };
         loop {
@@ -377,15 +377,15 @@ impl LiveView {
             let pacer = Pacer::start(rc.speed, t_first);
             let mut out = Vec::new();
             for e in &evs {
-                let t = e.t_s(s);
+                let t = e.t_s();
                 pacer.wait_until(t);
                 if let Some(ns) = convert::nanos(t + off) {
                     self.set_now(ns, false);
                 }
                 match *e {
-                    Event::Rssi(i) => loc.push_rssi(s.rssi[i], &mut out),
-                    Event::Odom(i) => loc.push_odom(s.odom[i], &mut out),
-                    Event::Truth(i) => match (convert::truth_pose(&s.truth[i], off), convert::nanos(t + off)) {
+                    Event::Rssi(r) => loc.push_rssi(r, &mut out),
+                    Event::Odom(o) => loc.push_odom(o, &mut out),
+                    Event::Truth(tr) => match (convert::truth_pose(&tr, off), convert::nanos(t + off)) {
                         (Some(p), Some(ns)) => log_counted(&self.shared.ch.truth, &p, ns, &mut report),
                         _ => report.skipped_non_finite += 1,
                     },

@@ -24,8 +24,8 @@ fn replayed(s: &Scenario, method: Method, models: &[PathLossModel], cfg: &Locate
     let mut out = Vec::new();
     for e in events(s) {
         match e {
-            Event::Rssi(i) => loc.push_rssi(s.rssi[i], &mut out),
-            Event::Odom(i) => loc.push_odom(s.odom[i], &mut out),
+            Event::Rssi(r) => loc.push_rssi(r, &mut out),
+            Event::Odom(o) => loc.push_odom(o, &mut out),
             Event::Truth(_) => {}
         }
     }
@@ -54,7 +54,7 @@ fn every_sample_is_replayed_once_in_time_order() {
     let Some(s) = example() else { return };
     let ev = events(&s);
     assert_eq!(ev.len(), s.rssi.len() + s.odom.len() + s.truth.len());
-    assert!(ev.windows(2).all(|w| w[0].t_s(&s) <= w[1].t_s(&s)));
+    assert!(ev.windows(2).all(|w| w[0].t_s() <= w[1].t_s()));
     let n_rssi = ev.iter().filter(|e| matches!(e, Event::Rssi(_))).count();
     assert_eq!(n_rssi, s.rssi.len());
 }

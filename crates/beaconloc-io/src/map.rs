@@ -1,15 +1,32 @@
 //! Occupancy grid files: ROS `map_server` maps (a YAML file naming a PGM or
 //! PNG image) read and written, and the Daniş et al. `.occ` grids read.
 //!
+//! This is the workspace's one map reader: the CLI, the experiments and the
+//! ROS node (`beaconloc_ros::map`, which turns the grid into a
+//! `nav_msgs/OccupancyGrid`) all read `map.yaml` through [`read_map`].
+//!
 //! ROS map format (`map_server` / nav2 `map_io`): `image` (relative to the
 //! YAML file), `resolution` (m per pixel), `origin` `[x, y, yaw]` (the
 //! lower-left pixel's lower-left corner in the map frame), `negate`,
 //! `occupied_thresh`, `free_thresh`, `mode` (`trinary` default, `scale`,
-//! `raw`). A pixel's occupancy is `(255 - mean of its colour channels) /
-//! 255` (inverted with `negate`); above `occupied_thresh` it is occupied,
-//! below `free_thresh` free, else unknown; a fully transparent pixel is
-//! unknown. The image's top row is the map's top (largest y). Only
-//! `yaw = 0` is accepted: a rotated grid would need every lookup rotated.
+//! `raw`). The rules [`read_map`] applies, the strictest of the readers it
+//! replaced where they differed:
+//! - `resolution` finite and > 0; `origin` three numbers, x and y finite,
+//!   and `yaw = 0` (a rotated grid would need every lookup rotated);
+//! - `0 <= free_thresh < occupied_thresh <= 1` (defaults 0.196 and 0.65);
+//! - `negate` 0 or 1 (or `false` / `true`), default 0;
+//! - `mode` `trinary`, `scale` (read as trinary: cells have three states)
+//!   or `raw`;
+//! - the image PNG or Netpbm (PGM P2/P5, also PBM, PPM, PAM), found by its
+//!   content, 8 bits per channel (16-bit images are refused: convert them);
+//!   a PGM with maxval below 255 is scaled to 0-255 (rounded).
+//!
+//! A pixel's occupancy is `(255 - mean of its colour channels) / 255`
+//! (inverted with `negate`; the mean is exact, not rounded); above
+//! `occupied_thresh` it is occupied, below `free_thresh` free, else unknown;
+//! a fully transparent pixel is unknown. In `raw` mode the pixel value is
+//! the occupancy in percent (above 100: unknown). The image's top row is
+//! the map's top (largest y).
 //!
 //! Reference: ROS `map_server` documentation ("YAML format"); nav2
 //! `nav2_map_server/src/map_io.cpp`.
@@ -71,10 +88,18 @@ fn image_err(path: &Path, why: impl std::fmt::Display) -> IoError {
 /// Reads a ROS `map_server` map: the YAML file at `yaml_path` and the image
 /// it names (PGM or PNG).
 ///
-/// Errors name the file: invalid YAML, a missing key, a non-finite or
-/// non-positive resolution, an origin that is not `[x, y, yaw]` with
-/// `yaw = 0`, thresholds outside `0 <= free < occupied <= 1`, an unknown
-/// `mode`, an image that cannot be decoded.
+/// Requires a map by the rules of the module docs. Errors name the file:
+/// invalid YAML, a missing key, a non-finite or non-positive resolution,
+/// an origin that is not `[x, y, yaw]` with `yaw = 0`, thresholds outside
+/// `0 <= free < occupied <= 1`, a `negate` other than 0 or 1, an unknown
+/// `mode`, an image that is missing, cannot be decoded or has more than 8
+/// bits per channel.
+///
+/// ```no_run
+/// let grid = beaconloc_io::read_map("scenario/map.yaml".as_ref())?;
+/// eprintln!("{} x {} cells of {} m", grid.width(), grid.height(), grid.resolution_m());
+/// # Ok::<(), beaconloc_io::IoError>(())
+/// ```
 pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
     let text = fs::read_to_string(yaml_path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => IoError::MissingFile { path: yaml_path.to_path_buf(), needed_for: "the occupancy grid".into() },
@@ -121,6 +146,9 @@ pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
         .map_err(|e| IoError::Io { path: image_path.clone(), source: e })?
         .decode()
         .map_err(|e| image_err(&image_path, e))?;
+    if !matches!(img.color(), image::ColorType::L8 | image::ColorType::La8 | image::ColorType::Rgb8 | image::ColorType::Rgba8) {
+        return Err(image_err(&image_path, format!("{:?} image: only 8 bits per channel are supported (convert it to 8-bit)", img.color())));
+    }
     let has_alpha = img.color().has_alpha();
     let channels = if img.color().has_color() { 3u32 } else { 1 };
     let rgba = img.to_rgba8();

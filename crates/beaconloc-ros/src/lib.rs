@@ -7,7 +7,8 @@
 //! locate` runs.
 //!
 //! - [`params`]: the ROS 2 YAML parameter file, validated.
-//! - [`map`]: a scenario's `map.yaml` as a `nav_msgs/OccupancyGrid`.
+//! - [`map`]: a scenario's `map.yaml` (read by `beaconloc_io`) as a
+//!   `nav_msgs/OccupancyGrid`.
 //! - [`core`]: the node without transport (samples in, messages out).
 //! - [`node`]: the loop (replay or live), topics and QoS, and the [`node::Sink`]s:
 //!   memory, MCAP recording.

@@ -3,9 +3,9 @@
 //! an MCAP recording, the Foxglove server, a test's memory).
 //!
 //! Requires a [`NodeCore`]. Replay feeds the samples in exactly the order
-//! `beaconloc::locate::locate` does (every RSSI sample at or before an
-//! odometry sample first, then the odometry, then the rest, then the clock
-//! to the last sample), so the poses are the offline command's, bit for
+//! `beaconloc::locate::locate` does ([`beaconloc::merge`]: every RSSI
+//! sample at or before an odometry sample first, then the odometry, then
+//! the rest; then the clock to the last sample), so the poses are the offline command's, bit for
 //! bit. `speed` paces the replay against the wall clock (1 = real time;
 //! 0 = as fast as possible).
 //!
@@ -31,7 +31,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use beaconloc::{OdomSample, PoseEstimate, RssiSample, Scenario};
+use beaconloc::merge::{merge, Event};
+use beaconloc::{PoseEstimate, Scenario};
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::geometry_msgs::{PoseArray, PoseWithCovarianceStamped};
 use beaconloc_bag::msg::nav_msgs::{OccupancyGrid, Odometry};
@@ -353,29 +354,12 @@ impl<'a> Node<'a> {
         let period = self.core.settings().config.period_s;
         let mut next_distances = t0.floor() + period;
         let mut est = Vec::new();
-        let mut next = 0usize;
         let mut last_static = Instant::now();
-        enum Ev {
-            Rssi(RssiSample),
-            Odom(OdomSample),
-        }
-        let mut events = Vec::with_capacity(s.rssi.len() + s.odom.len());
-        for o in &s.odom {
-            while next < s.rssi.len() && s.rssi[next].t_s <= o.t_s {
-                events.push(Ev::Rssi(s.rssi[next]));
-                next += 1;
-            }
-            events.push(Ev::Odom(*o));
-        }
-        events.extend(s.rssi[next..].iter().map(|r| Ev::Rssi(*r)));
-        for ev in events {
+        for ev in merge(&s.rssi, &s.odom) {
             if stop.load(Ordering::Relaxed) {
                 break;
             }
-            let t = match &ev {
-                Ev::Rssi(r) => r.t_s,
-                Ev::Odom(o) => o.t_s,
-            };
+            let t = ev.t_s();
             pace(t);
             self.poll_amcl()?;
             if speed > 0.0 && last_static.elapsed() >= Duration::from_secs(2) {
@@ -388,12 +372,12 @@ impl<'a> Node<'a> {
                 next_distances += period;
             }
             match ev {
-                Ev::Rssi(r) => {
+                Event::Rssi(r) => {
                     let tag = beaconloc_bag::convert::location_tag_msg(&r, self.core.beacons(), &self.core.settings().params.base_frame)?;
                     self.send(Out::Tag(tag))?;
                     self.core.push_rssi(r, &mut est);
                 }
-                Ev::Odom(o) => {
+                Event::Odom(o) => {
                     self.send(Out::Tf(self.core.odom_tf(&o)))?;
                     self.core.push_odom(o, &mut est);
                 }

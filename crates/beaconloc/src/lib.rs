@@ -29,6 +29,7 @@ pub mod pathloss;
 pub mod pf;
 pub mod scenario;
 pub mod locate;
+pub mod merge;
 pub mod online;
 pub mod sim;
 pub mod supervisor;
