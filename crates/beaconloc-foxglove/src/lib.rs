@@ -86,7 +86,7 @@ pub enum Error {
     },
     /// A channel could not be created.
     #[error("cannot create channel {0}: {1}")]
-    Channel(&'static str, String),
+    Channel(String, String),
     /// A replay speed that is neither a positive factor nor `max`.
     #[error("speed `{0}`: expected a factor > 0 (1 = as recorded, 10 = ten times faster) or max")]
     InvalidSpeed(String),

@@ -2,6 +2,11 @@
 //!
 //! Requires: a free TCP address; a scenario sorted by time.
 //!
+//! The one server path of the workspace: [`LiveView`] (`beaconloc view`,
+//! Foxglove's own schemas) and [`TopicServer`] (`beaconloc ros
+//! --foxglove`, the ROS node's CDR messages) start their servers and make
+//! their raw channels here.
+//!
 //! The channels (see the crate docs for the table) live on a private
 //! [`foxglove::Context`], so two live views in one process do not mix.
 //! The static messages (the map and the beacons' transforms) are sent to
@@ -12,6 +17,7 @@
 //! (<https://github.com/foxglove/ws-protocol>, spec `foxglove.websocket.v1`)
 //! as implemented by the Foxglove SDK's `WebSocketServer`.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -155,6 +161,106 @@ impl ServerListener for Listener {
     }
 }
 
+/// Starts a Foxglove WebSocket server named `beaconloc` on `ctx`: the one
+/// place where both live views, [`LiveView`] (`beaconloc view`) and
+/// [`TopicServer`] (`beaconloc ros --foxglove`), start theirs.
+fn start_server(
+    ctx: &Arc<Context>,
+    opts: &ServeOptions,
+    capabilities: impl IntoIterator<Item = Capability>,
+    listener: Option<Arc<dyn ServerListener>>,
+) -> Result<WebSocketServerHandle, Error> {
+    let mut server = WebSocketServer::new()
+        .name("beaconloc")
+        .bind(opts.host.clone(), opts.port)
+        .context(ctx)
+        .capabilities(capabilities)
+        .message_backlog_size(opts.backlog.max(1));
+    if let Some(l) = listener {
+        server = server.listener(l);
+    }
+    server.start_blocking().map_err(|e| Error::Server { addr: format!("{}:{}", opts.host, opts.port), why: e.to_string() })
+}
+
+/// A channel on `ctx` for messages the caller encodes itself, in
+/// `encoding` with `schema`.
+fn raw_channel(ctx: &Arc<Context>, topic: &str, encoding: &str, schema: Schema) -> Result<Arc<RawChannel>, Error> {
+    ctx.channel_builder(topic)
+        .message_encoding(encoding)
+        .schema(schema)
+        .build_raw()
+        .map_err(|e| Error::Channel(topic.to_string(), e.to_string()))
+}
+
+/// A Foxglove WebSocket server whose channels are made on first use, one
+/// per topic, for messages the caller has already encoded: the ROS node's
+/// live view (`beaconloc_ros::foxglove`), which sends its ROS 2 messages
+/// as CDR with `ros2msg` schemas, as an MCAP bag holds them.
+///
+/// Requires a free TCP address. The channels live on a private
+/// [`foxglove::Context`], as [`LiveView`]'s do.
+///
+/// # Example
+/// ```no_run
+/// use beaconloc_foxglove::server::{ServeOptions, TopicServer};
+/// # fn main() -> Result<(), beaconloc_foxglove::Error> {
+/// let mut server = TopicServer::start(&ServeOptions { port: 0, ..ServeOptions::default() })?;
+/// let schema = || Ok(foxglove::Schema::new("std_msgs/msg/String", "ros2msg", b"string data\n".to_vec()));
+/// server.log("/chatter", "cdr", schema, &[0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0])?;
+/// server.stop();
+/// # Ok(()) }
+/// ```
+pub struct TopicServer {
+    server: WebSocketServerHandle,
+    channels: HashMap<String, Arc<RawChannel>>,
+    // Dropping the context closes the channels; keep it for the server's life.
+    ctx: Arc<Context>,
+}
+
+impl TopicServer {
+    /// Starts the server (no channels yet).
+    ///
+    /// Errors: the address cannot be bound.
+    pub fn start(opts: &ServeOptions) -> Result<TopicServer, Error> {
+        let ctx = Context::new();
+        let server = start_server(&ctx, opts, [], None)?;
+        Ok(TopicServer { server, channels: HashMap::new(), ctx })
+    }
+
+    /// The TCP port the server listens on.
+    pub fn port(&self) -> u16 {
+        self.server.port()
+    }
+
+    /// Logs `data` on `topic` now; the topic's first message creates its
+    /// channel with `encoding` and the schema `schema` gives (asked for
+    /// once per topic).
+    ///
+    /// Errors: `schema`'s, or the channel cannot be created.
+    pub fn log<E: From<Error>>(
+        &mut self,
+        topic: &str,
+        encoding: &str,
+        schema: impl FnOnce() -> Result<Schema, E>,
+        data: &[u8],
+    ) -> Result<(), E> {
+        let channel = match self.channels.get(topic) {
+            Some(c) => c,
+            None => {
+                let c = raw_channel(&self.ctx, topic, encoding, schema()?)?;
+                self.channels.entry(topic.to_string()).or_insert(c)
+            }
+        };
+        channel.log_with_meta(data, PartialMetadata::default());
+        Ok(())
+    }
+
+    /// Stops the server, letting its tasks finish.
+    pub fn stop(self) {
+        self.server.stop().wait_blocking();
+    }
+}
+
 /// A running Foxglove WebSocket server with beaconloc's channels.
 pub struct LiveView {
     shared: Arc<Shared>,
@@ -179,13 +285,9 @@ impl LiveView {
     pub fn start(opts: &ServeOptions) -> Result<LiveView, Error> {
         let ctx = Context::new();
         let distances_schema = serde_json::to_vec(&convert::distances_schema())
-            .map_err(|e| Error::Channel(topics::DISTANCES, e.to_string()))?;
-        let distances = ctx
-            .channel_builder(topics::DISTANCES)
-            .message_encoding("json")
-            .schema(Schema::new("beaconloc.Distances", "jsonschema", distances_schema))
-            .build_raw()
-            .map_err(|e| Error::Channel(topics::DISTANCES, e.to_string()))?;
+            .map_err(|e| Error::Channel(topics::DISTANCES.into(), e.to_string()))?;
+        let distances =
+            raw_channel(&ctx, topics::DISTANCES, "json", Schema::new("beaconloc.Distances", "jsonschema", distances_schema))?;
         let ch = Channels {
             map: ctx.channel_builder(topics::MAP).build(),
             particles: ctx.channel_builder(topics::PARTICLES).build(),
@@ -197,15 +299,7 @@ impl LiveView {
             log: ctx.channel_builder(topics::LOG).build(),
         };
         let shared = Arc::new(Shared { ch, latched: Mutex::default(), gate: Gate::default(), now_ns: AtomicU64::new(0) });
-        let server = WebSocketServer::new()
-            .name("beaconloc")
-            .bind(opts.host.clone(), opts.port)
-            .context(&ctx)
-            .capabilities([Capability::Time])
-            .message_backlog_size(opts.backlog.max(1))
-            .listener(Arc::new(Listener(shared.clone())))
-            .start_blocking()
-            .map_err(|e| Error::Server { addr: format!("{}:{}", opts.host, opts.port), why: e.to_string() })?;
+        let server = start_server(&ctx, opts, [Capability::Time], Some(Arc::new(Listener(shared.clone()))))?;
         Ok(LiveView { shared, server, last_time_broadcast: Mutex::new(None), _ctx: ctx })
     }
 

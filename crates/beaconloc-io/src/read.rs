@@ -143,7 +143,7 @@ impl<R: Read> Table<R> {
     }
 }
 
-fn csv_error(path: &Path, names: &[String], e: csv::Error) -> IoError {
+pub(crate) fn csv_error(path: &Path, names: &[String], e: csv::Error) -> IoError {
     let line = e.position().map_or(0, csv::Position::line);
     match e.into_kind() {
         csv::ErrorKind::Io(source) => io_error(path, source),

@@ -53,5 +53,12 @@ pub enum NodeError {
     NoBeacons,
 }
 
+#[cfg(feature = "foxglove")]
+impl From<beaconloc_foxglove::Error> for NodeError {
+    fn from(e: beaconloc_foxglove::Error) -> Self {
+        NodeError::Foxglove(e.to_string())
+    }
+}
+
 /// The crate's result type.
 pub type Result<T, E = NodeError> = std::result::Result<T, E>;

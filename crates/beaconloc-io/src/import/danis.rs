@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 
 use beaconloc::{Beacon, RssiSample, Scenario, TruthSample};
 
-use super::{number, read_text, ImportReport};
+use super::{number, read_text, records, ImportReport};
 use crate::IoError;
 
 type Result<T> = std::result::Result<T, IoError>;
@@ -146,8 +146,8 @@ impl Track {
 
 /// Imports track `name` from `src/trk/<name>_all_sensors.mbd`.
 ///
-/// Requires 16 comma-separated fields per line, all numbers except the
-/// two MACs (an error names the file, line and column otherwise). Skipped
+/// Requires 16 comma-separated fields per line (read as CSV), all numbers
+/// except the two MACs (an error names the file, line and column otherwise). Skipped
 /// and counted: packets of an unknown receiver or of another beacon than
 /// the dataset's one moving beacon (the most frequent MAC), RSSI outside
 /// [`RSSI_RANGE_DBM`]. Rows out of time order are sorted (stable) and
@@ -161,13 +161,8 @@ pub fn import_track(src: &Path, name: &str, receivers: &[Receiver]) -> Result<Tr
         ["ts", "sensorMAC", "beaconMAC", "RSSI", "x", "y", "z", "r11", "r12", "r13", "r21", "r22", "r23", "r31", "r32", "r33"];
     // (t, receiver, rssi, x, y, z, beacon MAC)
     let mut rows: Vec<(f64, usize, f64, f64, f64, f64, String)> = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let n = i as u64 + 1;
-        if line.trim().is_empty() {
-            continue;
-        }
+    for (n, fields) in records(&path, &text)? {
         report.rows_read += 1;
-        let fields: Vec<&str> = line.split(',').collect();
         if fields.len() != COLUMNS.len() {
             return Err(IoError::FieldCount { path: path.clone(), line: n, expected: COLUMNS.len(), found: fields.len() });
         }
@@ -176,9 +171,9 @@ pub fn import_track(src: &Path, name: &str, receivers: &[Receiver]) -> Result<Tr
             if k == 1 || k == 2 {
                 continue;
             }
-            v[k] = number(&path, n, col, fields[k])?;
+            v[k] = number(&path, n, col, &fields[k])?;
         }
-        let sensor = fields[1].trim().to_ascii_lowercase();
+        let sensor = fields[1].to_ascii_lowercase();
         let Some(&r) = index.get(sensor.as_str()) else {
             report.skip(format!("receiver `{sensor}` not in cnf/tetam.dev"));
             continue;
@@ -187,7 +182,7 @@ pub fn import_track(src: &Path, name: &str, receivers: &[Receiver]) -> Result<Tr
             report.skip(format!("RSSI outside [{}, {}] dBm", RSSI_RANGE_DBM.0, RSSI_RANGE_DBM.1));
             continue;
         }
-        rows.push((v[0], r, v[3], v[4], v[5], v[6], fields[2].trim().to_ascii_lowercase()));
+        rows.push((v[0], r, v[3], v[4], v[5], v[6], fields[2].to_ascii_lowercase()));
     }
     // The recording follows one beacon; packets of any other are not part of it.
     let mut counts: HashMap<&str, usize> = HashMap::new();

@@ -78,6 +78,26 @@ pub(crate) fn number(path: &std::path::Path, line: u64, column: &str, text: &str
     }
 }
 
+/// The data records of a comma-separated text, each with its line number
+/// (1-based, as an editor shows it), read by the `csv` crate: no header
+/// row (the caller takes the first record as one where there is one),
+/// fields trimmed, quoting as CSV defines it, and any number of fields per
+/// record (flexible), so that the importer can name the count it expected.
+/// Blank lines (empty, or only whitespace) are skipped.
+pub(crate) fn records(path: &std::path::Path, text: &str) -> Result<Vec<(u64, csv::StringRecord)>, crate::IoError> {
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut out = Vec::new();
+    for rec in reader.records() {
+        let rec = rec.map_err(|e| crate::read::csv_error(path, &[], e))?;
+        if rec.len() == 1 && rec[0].is_empty() {
+            continue;
+        }
+        let line = rec.position().map_or(0, csv::Position::line);
+        out.push((line, rec));
+    }
+    Ok(out)
+}
+
 pub(crate) fn read_text(path: &std::path::Path, needed_for: &str) -> Result<String, crate::IoError> {
     std::fs::read(path)
         .map_err(|e| match e.kind() {

@@ -35,7 +35,7 @@ use std::path::{Path, PathBuf};
 
 use beaconloc::Beacon;
 
-use super::{number, read_text, ImportReport};
+use super::{number, read_text, records, ImportReport};
 use crate::IoError;
 
 type Result<T> = std::result::Result<T, IoError>;
@@ -180,15 +180,11 @@ pub struct Survey {
     pub scans: Vec<Scan>,
 }
 
-fn rows<'a>(text: &'a str) -> impl Iterator<Item = (u64, &'a str)> + 'a {
-    text.lines().enumerate().map(|(i, l)| (i as u64 + 1, l)).filter(|(_, l)| !l.trim().is_empty())
-}
-
 fn read_deployment(path: &Path) -> Result<Vec<Beacon>> {
     let text = read_text(path, "the beacon deployment")?;
-    let mut it = rows(&text);
+    let mut it = records(path, &text)?.into_iter();
     let Some((_, header)) = it.next() else { return Err(IoError::Empty { path: path.to_path_buf() }) };
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let cols: Vec<&str> = header.iter().collect();
     let col = |name: &str| {
         cols.iter().position(|c| c.eq_ignore_ascii_case(name)).ok_or_else(|| IoError::MissingColumn {
             path: path.to_path_buf(),
@@ -199,12 +195,11 @@ fn read_deployment(path: &Path) -> Result<Vec<Beacon>> {
     let (ci, cx, cy) = (col("id")?, col("x")?, col("y")?);
     let mut out: Vec<Beacon> = Vec::new();
     let mut first_line: HashMap<String, u64> = HashMap::new();
-    for (n, line) in it {
-        let f: Vec<&str> = line.split(',').collect();
+    for (n, f) in it {
         if f.len() != cols.len() {
             return Err(IoError::FieldCount { path: path.to_path_buf(), line: n, expected: cols.len(), found: f.len() });
         }
-        let id = f[ci].trim().to_string();
+        let id = f[ci].to_string();
         if id.is_empty() {
             return Err(IoError::Parse { path: path.to_path_buf(), line: n, column: Some("id".into()), field_index: None, value: String::new(), why: "is empty".into() });
         }
@@ -212,7 +207,7 @@ fn read_deployment(path: &Path) -> Result<Vec<Beacon>> {
             return Err(IoError::DuplicateBeacon { path: path.to_path_buf(), line: n, id, first_line: first });
         }
         first_line.insert(id.clone(), n);
-        out.push(Beacon::new(id, number(path, n, "x", f[cx])?, number(path, n, "y", f[cy])?));
+        out.push(Beacon::new(id, number(path, n, "x", &f[cx])?, number(path, n, "y", &f[cy])?));
     }
     if out.is_empty() {
         return Err(IoError::Empty { path: path.to_path_buf() });
@@ -242,7 +237,7 @@ pub fn import_zone(src: &Path, zone: Zone) -> Result<(Survey, ImportReport)> {
     let tms_t = read_text(&tms_p, "the detection times")?;
     let crd_t = read_text(&crd_p, "the scan coordinates")?;
     let ids_t = read_text(&ids_p, "the scan identifiers")?;
-    let (rss_r, tms_r, crd_r, ids_r): (Vec<_>, Vec<_>, Vec<_>, Vec<_>) = (rows(&rss_t).collect(), rows(&tms_t).collect(), rows(&crd_t).collect(), rows(&ids_t).collect());
+    let (rss_r, tms_r, crd_r, ids_r) = (records(&rss_p, &rss_t)?, records(&tms_p, &tms_t)?, records(&crd_p, &crd_t)?, records(&ids_p, &ids_t)?);
     for (p, r) in [(&tms_p, &tms_r), (&crd_p, &crd_r), (&ids_p, &ids_r)] {
         if r.len() != rss_r.len() {
             return Err(IoError::Parse {
@@ -259,11 +254,8 @@ pub fn import_zone(src: &Path, zone: Zone) -> Result<(Survey, ImportReport)> {
     let mut scans = Vec::with_capacity(rss_r.len());
     let (mut time_mismatch, mut empty) = (0usize, 0usize);
     let mut empty_by_split: HashMap<&'static str, usize> = HashMap::new();
-    for (k, ((((n, rl), (tn, tl)), (cn, cl)), (inn, il))) in rss_r.iter().zip(&tms_r).zip(&crd_r).zip(&ids_r).enumerate() {
+    for (k, ((((n, rf), (tn, tf)), (cn, cf)), (inn, idf))) in rss_r.iter().zip(&tms_r).zip(&crd_r).zip(&ids_r).enumerate() {
         report.rows_read += 1;
-        let rf: Vec<&str> = rl.split(',').collect();
-        let tf: Vec<&str> = tl.split(',').collect();
-        let cf: Vec<&str> = cl.split(',').collect();
         if rf.len() != nb {
             return Err(IoError::FieldCount { path: rss_p.clone(), line: *n, expected: nb, found: rf.len() });
         }
@@ -273,8 +265,11 @@ pub fn import_zone(src: &Path, zone: Zone) -> Result<(Survey, ImportReport)> {
         if cf.len() != 2 {
             return Err(IoError::FieldCount { path: crd_p.clone(), line: *cn, expected: 2, found: cf.len() });
         }
-        let (x, y) = (number(&crd_p, *cn, "x", cf[0])?, number(&crd_p, *cn, "y", cf[1])?);
-        let id_text = il.trim();
+        if idf.len() != 1 {
+            return Err(IoError::FieldCount { path: ids_p.clone(), line: *inn, expected: 1, found: idf.len() });
+        }
+        let (x, y) = (number(&crd_p, *cn, "x", &cf[0])?, number(&crd_p, *cn, "y", &cf[1])?);
+        let id_text = &idf[0];
         let id: u64 = id_text.parse().map_err(|_| IoError::Parse {
             path: ids_p.clone(),
             line: *inn,
@@ -293,8 +288,8 @@ pub fn import_zone(src: &Path, zone: Zone) -> Result<(Survey, ImportReport)> {
         let mut rssi = vec![None; nb];
         for b in 0..nb {
             let col = beacons[b].id.0.as_str();
-            let v = number(&rss_p, *n, col, rf[b])?;
-            let t = number(&tms_p, *tn, col, tf[b])?;
+            let v = number(&rss_p, *n, col, &rf[b])?;
+            let t = number(&tms_p, *tn, col, &tf[b])?;
             let detected = v != NOT_DETECTED;
             if detected != (t != 0.0) {
                 time_mismatch += 1;
@@ -386,8 +381,8 @@ pub fn read_survey(dir: &Path) -> Result<Survey> {
     let mut scans: Vec<Scan> = Vec::new();
     let mut by_id: HashMap<usize, usize> = HashMap::new();
     for (n, row) in table.rows() {
-        table.check(n, &row)?;
-        let get = |c: &str| table.field(&row, c);
+        table.check(n, row)?;
+        let get = |c: &str| table.field(row, c);
         let int = |c: &str| -> Result<u64> {
             let t = get(c)?.trim();
             t.parse::<u64>().map_err(|_| IoError::Parse { path: scans_p.clone(), line: n, column: Some(c.into()), field_index: None, value: t.into(), why: "is not a non-negative integer".into() })
@@ -418,8 +413,8 @@ pub fn read_survey(dir: &Path) -> Result<Survey> {
     let text = read_text(&fp_p, "the survey's fingerprints")?;
     let table = Table::parse(&fp_p, &text)?;
     for (n, row) in table.rows() {
-        table.check(n, &row)?;
-        let get = |c: &str| table.field(&row, c);
+        table.check(n, row)?;
+        let get = |c: &str| table.field(row, c);
         let sid = get("scan")?.trim();
         let bad = |col: &str, v: &str, why: &str| IoError::Parse { path: fp_p.clone(), line: n, column: Some(col.into()), field_index: None, value: v.into(), why: why.into() };
         let k = sid.parse::<usize>().ok().and_then(|s| by_id.get(&s).copied()).ok_or_else(|| bad("scan", sid, "is not a scan of scans.csv"))?;
@@ -434,36 +429,42 @@ pub fn read_survey(dir: &Path) -> Result<Survey> {
     Ok(Survey { beacons, scans })
 }
 
-/// A headed CSV file split by commas (these files hold no quoted fields).
+/// A headed CSV file, read by [`records`].
 struct Table<'a> {
     path: &'a Path,
-    cols: Vec<&'a str>,
-    body: Vec<(u64, &'a str)>,
+    cols: Vec<String>,
+    body: Vec<(u64, csv::StringRecord)>,
 }
 
 impl<'a> Table<'a> {
-    fn parse(path: &'a Path, text: &'a str) -> Result<Self> {
-        let mut it = rows(text);
+    fn parse(path: &'a Path, text: &str) -> Result<Self> {
+        let mut it = records(path, text)?.into_iter();
         let Some((_, header)) = it.next() else { return Err(IoError::Empty { path: path.to_path_buf() }) };
-        let header = header.strip_prefix('\u{feff}').unwrap_or(header);
-        Ok(Self { path, cols: header.split(',').map(str::trim).collect(), body: it.collect() })
+        let mut cols: Vec<String> = header.iter().map(str::to_string).collect();
+        // A byte order mark is not whitespace: trimming leaves it on the first name.
+        if let Some(first) = cols.first_mut() {
+            if let Some(rest) = first.strip_prefix('\u{feff}') {
+                *first = rest.trim().to_string();
+            }
+        }
+        Ok(Self { path, cols, body: it.collect() })
     }
 
-    fn rows(&self) -> impl Iterator<Item = (u64, Vec<&'a str>)> + '_ {
-        self.body.iter().map(|(n, l)| (*n, l.split(',').collect()))
+    fn rows(&self) -> impl Iterator<Item = (u64, &csv::StringRecord)> + '_ {
+        self.body.iter().map(|(n, r)| (*n, r))
     }
 
-    fn field(&self, row: &[&'a str], col: &str) -> Result<&'a str> {
-        let i = self.cols.iter().position(|c| *c == col).ok_or_else(|| IoError::MissingColumn {
+    fn field<'r>(&self, row: &'r csv::StringRecord, col: &str) -> Result<&'r str> {
+        let i = self.cols.iter().position(|c| c == col).ok_or_else(|| IoError::MissingColumn {
             path: self.path.to_path_buf(),
             column: col.into(),
             found: self.cols.join(","),
         })?;
-        Ok(row[i])
+        Ok(&row[i])
     }
 
     /// The row has as many fields as the header (so [`Table::field`] can index it).
-    fn check(&self, line: u64, row: &[&str]) -> Result<()> {
+    fn check(&self, line: u64, row: &csv::StringRecord) -> Result<()> {
         if row.len() != self.cols.len() {
             return Err(IoError::FieldCount { path: self.path.to_path_buf(), line, expected: self.cols.len(), found: row.len() });
         }
