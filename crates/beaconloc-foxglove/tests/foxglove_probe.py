@@ -13,30 +13,14 @@ protobuf.
 
 import argparse
 import asyncio
-import base64
 import json
 import struct
 
 import websockets
-from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-
-def message_class(schema_b64, name):
-    fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(schema_b64))
-    pool = descriptor_pool.DescriptorPool()
-    files = {f.name: f for f in fds.file}
-    added = set()
-
-    def add(n):
-        if n not in added:
-            for d in files[n].dependency:
-                add(d)
-            pool.Add(files[n])
-            added.add(n)
-
-    for n in files:
-        add(n)
-    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+# The schema decoding of the full client beside this script (the script's
+# folder is on sys.path when it runs).
+from foxglove_client import message_class
 
 
 async def run(url, topics, finished_wanted, max_wait):

@@ -148,7 +148,7 @@ pub(crate) fn prepare(path: &Path, header: &[&str], body: impl FnOnce(&mut RowWr
 }
 
 /// Writes `path` atomically: to `path.tmp`, synced, then renamed.
-fn write_atomic(path: &Path, header: &[&str], body: impl FnOnce(&mut RowWriter) -> Result<()>) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, header: &[&str], body: impl FnOnce(&mut RowWriter) -> Result<()>) -> Result<()> {
     prepare(path, header, body)?.commit()
 }
 

@@ -254,16 +254,8 @@ pub fn write_track(dir: &Path, track: &Track, grid: Option<&beaconloc::grid::Occ
 }
 
 fn write_truth_with_z(path: &Path, truth: &[TruthSample], z: &[f64]) -> Result<()> {
-    let tmp = path.with_extension("csv.tmp");
-    let io = |e: std::io::Error| IoError::Io { path: tmp.clone(), source: e };
-    let mut w = csv::Writer::from_path(&tmp).map_err(|e| IoError::Io { path: tmp.clone(), source: e.into() })?;
-    let csv_err = |e: csv::Error| IoError::Io { path: tmp.clone(), source: e.into() };
-    w.write_record(["t", "x", "y", "z"]).map_err(csv_err)?;
-    for (t, z) in truth.iter().zip(z) {
-        w.write_record([crate::format_f64(t.t_s), crate::format_f64(t.x_m), crate::format_f64(t.y_m), crate::format_f64(*z)])
-            .map_err(csv_err)?;
-    }
-    w.flush().map_err(io)?;
-    drop(w);
-    std::fs::rename(&tmp, path).map_err(|e| IoError::Io { path: path.to_path_buf(), source: e })
+    let f = crate::format_f64;
+    crate::write::write_atomic(path, &["t", "x", "y", "z"], |w| {
+        truth.iter().zip(z).try_for_each(|(t, z)| w.row([f(t.t_s), f(t.x_m), f(t.y_m), f(*z)]))
+    })
 }

@@ -353,16 +353,7 @@ pub fn write_survey(dir: &Path, survey: &Survey) -> Result<()> {
 pub const SCANS_FILE: &str = "scans.csv";
 
 fn write_csv(path: &Path, header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<()> {
-    let tmp = path.with_extension("csv.tmp");
-    let err = |e: csv::Error| IoError::Io { path: tmp.clone(), source: e.into() };
-    let mut w = csv::Writer::from_path(&tmp).map_err(err)?;
-    w.write_record(header).map_err(err)?;
-    for r in rows {
-        w.write_record(&r).map_err(err)?;
-    }
-    w.flush().map_err(|e| IoError::Io { path: tmp.clone(), source: e })?;
-    drop(w);
-    std::fs::rename(&tmp, path).map_err(|e| IoError::Io { path: path.to_path_buf(), source: e })
+    crate::write::write_atomic(path, header, |w| rows.into_iter().try_for_each(|r| w.row(&r)))
 }
 
 /// Reads a survey folder written by [`write_survey`]: beacons.csv, scans.csv
