@@ -205,7 +205,7 @@ fn raw_channel(ctx: &Arc<Context>, topic: &str, encoding: &str, schema: Schema) 
 /// use beaconloc_foxglove::server::{ServeOptions, TopicServer};
 /// # fn main() -> Result<(), beaconloc_foxglove::Error> {
 /// let mut server = TopicServer::start(&ServeOptions { port: 0, ..ServeOptions::default() })?;
-/// let schema = || Ok(foxglove::Schema::new("std_msgs/msg/String", "ros2msg", b"string data\n".to_vec()));
+/// let schema = || Ok::<_, beaconloc_foxglove::Error>(foxglove::Schema::new("std_msgs/msg/String", "ros2msg", b"string data\n".to_vec()));
 /// server.log("/chatter", "cdr", schema, &[0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0])?;
 /// server.stop();
 /// # Ok(()) }

@@ -136,7 +136,7 @@ mod tests {
     fn rssi_at_an_odometry_time_goes_first() {
         let (r, o) = (rssi(&[0.0, 0.5, 1.0, 1.5]), odom(&[0.5, 1.2]));
         let ev: Vec<Event> = merge(&r, &o).collect();
-        assert_eq!(kinds(&ev), "rrorro");
+        assert_eq!(kinds(&ev), "rroror");
         assert_eq!(ev[1], Event::Rssi(r[1]));
         assert_eq!(ev[2], Event::Odom(o[0]));
     }

@@ -119,3 +119,24 @@ pub(crate) fn read_text(path: &std::path::Path, needed_for: &str) -> Result<Stri
             })
         })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn records_skip_blank_lines_and_keep_editor_line_numbers() {
+        let p = std::path::Path::new("t.csv");
+        let got = records(p, "a, b ,c\n\n   \n1,2\r\n\t\n3\n").unwrap();
+        let lines: Vec<(u64, Vec<&str>)> = got.iter().map(|(n, r)| (*n, r.iter().collect())).collect();
+        assert_eq!(lines, [(1, vec!["a", "b", "c"]), (4, vec!["1", "2"]), (6, vec!["3"])]);
+    }
+
+    #[test]
+    fn records_follow_csv_quoting_and_any_field_count() {
+        let got = records(std::path::Path::new("t.csv"), "\"x,y\",2\n1\n").unwrap();
+        assert_eq!(got[0].1.iter().collect::<Vec<_>>(), ["x,y", "2"]);
+        assert_eq!(got[1].1.len(), 1);
+        assert!(records(std::path::Path::new("t.csv"), "").unwrap().is_empty());
+    }
+}
