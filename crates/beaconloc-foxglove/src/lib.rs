@@ -27,7 +27,7 @@
 //! | `/beaconloc/pose/covariance` | `foxglove.SceneUpdate` (protobuf) | the estimate's 95 % covariance ellipse (entity `pose_covariance`, metadata `var_x`, `var_y`, `cov_xy`) |
 //! | `/beaconloc/truth` | `foxglove.PoseInFrame` (protobuf) | truth.csv, when the scenario has it |
 //! | `/beaconloc/distances` | `beaconloc.Distances` (json, JSON schema) | per beacon in range: filtered RSSI, model distance, position |
-//! | `/tf` | `foxglove.FrameTransforms` (protobuf) | map -> base_link per estimate; map -> beacon/<id> at the start |
+//! | `/tf` | `foxglove.FrameTransforms` (protobuf) | map -> base_link per estimate; map -> `beacon/<id>` at the start |
 //! | `/beaconloc/log` | `foxglove.Log` (protobuf) | replay started / finished |
 //!
 //! # Example
