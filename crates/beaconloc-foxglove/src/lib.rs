@@ -27,7 +27,7 @@
 //! | `/beaconloc/pose/covariance` | `foxglove.SceneUpdate` (protobuf) | the estimate's 95 % covariance ellipse (entity `pose_covariance`, metadata `var_x`, `var_y`, `cov_xy`) |
 //! | `/beaconloc/truth` | `foxglove.PoseInFrame` (protobuf) | truth.csv, when the scenario has it |
 //! | `/beaconloc/distances` | `beaconloc.Distances` (json, JSON schema) | per beacon in range: filtered RSSI, model distance, position |
-//! | `/tf` | `foxglove.FrameTransforms` (protobuf) | map -> base_link per estimate; map -> beacon/<id> at the start |
+//! | `/tf` | `foxglove.FrameTransforms` (protobuf) | map -> base_link per estimate; map -> `beacon/<id>` at the start |
 //! | `/beaconloc/log` | `foxglove.Log` (protobuf) | replay started / finished |
 //!
 //! # Example
@@ -86,7 +86,7 @@ pub enum Error {
     },
     /// A channel could not be created.
     #[error("cannot create channel {0}: {1}")]
-    Channel(&'static str, String),
+    Channel(String, String),
     /// A replay speed that is neither a positive factor nor `max`.
     #[error("speed `{0}`: expected a factor > 0 (1 = as recorded, 10 = ten times faster) or max")]
     InvalidSpeed(String),

@@ -70,7 +70,7 @@ pub use amcl::supervisor;
 #[doc(hidden)]
 pub use fix::{fingerprint, trilat};
 #[doc(hidden)]
-pub use pipeline::{metrics, online};
+pub use pipeline::{merge, metrics, online};
 #[doc(hidden)]
 pub use rssi::{calibration, filter, pathloss};
 #[doc(hidden)]

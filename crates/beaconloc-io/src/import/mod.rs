@@ -78,6 +78,26 @@ pub(crate) fn number(path: &std::path::Path, line: u64, column: &str, text: &str
     }
 }
 
+/// The data records of a comma-separated text, each with its line number
+/// (1-based, as an editor shows it), read by the `csv` crate: no header
+/// row (the caller takes the first record as one where there is one),
+/// fields trimmed, quoting as CSV defines it, and any number of fields per
+/// record (flexible), so that the importer can name the count it expected.
+/// Blank lines (empty, or only whitespace) are skipped.
+pub(crate) fn records(path: &std::path::Path, text: &str) -> Result<Vec<(u64, csv::StringRecord)>, crate::IoError> {
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut out = Vec::new();
+    for rec in reader.records() {
+        let rec = rec.map_err(|e| crate::read::csv_error(path, &[], e))?;
+        if rec.len() == 1 && rec[0].is_empty() {
+            continue;
+        }
+        let line = rec.position().map_or(0, csv::Position::line);
+        out.push((line, rec));
+    }
+    Ok(out)
+}
+
 pub(crate) fn read_text(path: &std::path::Path, needed_for: &str) -> Result<String, crate::IoError> {
     std::fs::read(path)
         .map_err(|e| match e.kind() {
@@ -98,4 +118,25 @@ pub(crate) fn read_text(path: &std::path::Path, needed_for: &str) -> Result<Stri
                 }
             })
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn records_skip_blank_lines_and_keep_editor_line_numbers() {
+        let p = std::path::Path::new("t.csv");
+        let got = records(p, "a, b ,c\n\n   \n1,2\r\n\t\n3\n").unwrap();
+        let lines: Vec<(u64, Vec<&str>)> = got.iter().map(|(n, r)| (*n, r.iter().collect())).collect();
+        assert_eq!(lines, [(1, vec!["a", "b", "c"]), (4, vec!["1", "2"]), (6, vec!["3"])]);
+    }
+
+    #[test]
+    fn records_follow_csv_quoting_and_any_field_count() {
+        let got = records(std::path::Path::new("t.csv"), "\"x,y\",2\n1\n").unwrap();
+        assert_eq!(got[0].1.iter().collect::<Vec<_>>(), ["x,y", "2"]);
+        assert_eq!(got[1].1.len(), 1);
+        assert!(records(std::path::Path::new("t.csv"), "").unwrap().is_empty());
+    }
 }

@@ -5,6 +5,7 @@
 
 pub mod ble_model;
 pub mod config;
+pub mod merge;
 pub mod metrics;
 pub mod models;
 pub mod offline;
