@@ -1,7 +1,7 @@
 //! The time-ordered merge of RSSI and odometry: the one order in which
 //! every driver (offline `locate`, the Foxglove replay, the ROS node's
 //! replay, `beaconloc run --replay`) feeds the streaming localizer
-//! [`crate::online::OnlineLocator`], so that they all give the same poses.
+//! [`super::online::OnlineLocator`], so that they all give the same poses.
 //!
 //! The rule: every RSSI sample at or before an odometry sample's time goes
 //! in before it, then the odometry sample; the RSSI samples after the last
@@ -18,7 +18,7 @@
 //!
 //! # Example
 //! ```
-//! use beaconloc::merge::{merge, Event};
+//! use beaconloc::pipeline::merge::{merge, Event};
 //! use beaconloc::{OdomSample, Pose2, RssiSample};
 //!
 //! let rssi = [0.0, 0.5, 1.0].map(|t_s| RssiSample { t_s, beacon: 0, rssi_dbm: -60.0 });

@@ -15,6 +15,7 @@
 //! Pure: progress goes to a [`LocateObserver`], not to a terminal.
 
 use super::config::{LocateConfig, LocateStats, Method};
+use super::merge::{merge, Event};
 use super::online::OnlineLocator;
 use crate::error::{Error, Result};
 use crate::{PathLossModel, PoseEstimate, Scenario};
@@ -64,21 +65,13 @@ pub fn locate<O: LocateObserver>(
     let t_last = s.rssi[s.rssi.len() - 1].t_s;
     let total = t_last - t_first;
     let mut out = Vec::new();
-    let mut next = 0usize;
-    // Every RSSI sample at or before an odometry sample goes in first: a
-    // tick uses the samples up to its own time.
-    for o in &s.odom {
-        while next < s.rssi.len() && s.rssi[next].t_s <= o.t_s {
-            loc.push_rssi(s.rssi[next], &mut out);
-            next += 1;
+    for (k, e) in merge(&s.rssi, &s.odom).enumerate() {
+        match e {
+            Event::Rssi(r) => loc.push_rssi(r, &mut out),
+            Event::Odom(o) => loc.push_odom(o, &mut out),
         }
-        loc.push_odom(*o, &mut out);
-        observer.progress((o.t_s - t_first).clamp(0.0, total), total);
-    }
-    for (k, r) in s.rssi[next..].iter().enumerate() {
-        loc.push_rssi(*r, &mut out);
-        if k % 1024 == 0 {
-            observer.progress(r.t_s - t_first, total);
+        if k % 1024 == 0 || matches!(e, Event::Odom(_)) {
+            observer.progress((e.t_s() - t_first).clamp(0.0, total), total);
         }
     }
     loc.advance(t_last, &mut out);
