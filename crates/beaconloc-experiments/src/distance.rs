@@ -13,7 +13,7 @@
 //! 2.3-2.12.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_polynomial_in, fit_two_point, PathLossFit, PolyVariable, PolynomialFit};
 use beaconloc::sim::{self, SimConfig};
@@ -128,15 +128,24 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
     let (Some(first), Some(last)) = (r.at.first(), r.at.last()) else {
         return Err(Error::NotEnoughData("no surveyed distance to report".into()));
     };
-    let (d0, d1) = (first.distance_m, last.distance_m);
+    let span = (first.distance_m, last.distance_m);
     report::create_dir(dir)?;
-    let mut files = Vec::new();
+    let mut files = write_csvs(r, span, dir)?;
+    files.extend(plot::save(&Figure::single(rssi_chart(r, span), 1100, 700), dir, "rssi_vs_distance")?);
+    files.extend(plot::save(&spread_figure(r), dir, "spread_and_sensitivity")?);
+    let p = dir.join("report.md");
+    report::write_file(&p, report_md(r, span).as_bytes())?;
+    files.push(p);
+    Ok(Outcome { name: RssiVsDistance.name(), title: RssiVsDistance.title(), headline: headline(r, span), files })
+}
 
+/// `samples.csv`, `per_distance.csv` and `curves.csv` (the models sampled
+/// over the surveyed span `(d0, d1)`), in that order.
+fn write_csvs(r: &RssiDistance, (d0, d1): (f64, f64), dir: &Path) -> Result<Vec<PathBuf>> {
     let mut s = Csv::new(&["distance_m", "rssi_dbm"]);
     for &(d, v) in &r.samples {
         s.row(vec![num(d), num(v)]);
     }
-    files.push(s.write(&dir.join("samples.csv"))?);
     let mut p = Csv::new(&["distance_m", "n", "mean_dbm", "std_db", "min_dbm", "max_dbm", "ls_fit_dbm", "sensitivity_m_per_db", "range_sigma_m"]);
     for a in &r.at {
         let m = &a.summary;
@@ -152,7 +161,6 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
             num(a.range_sigma_m),
         ]);
     }
-    files.push(p.write(&dir.join("per_distance.csv"))?);
     let mut names = vec!["distance_m", "true_dbm", "least_squares_dbm", "two_point_dbm"];
     let poly_cols = ["poly2_d_dbm", "poly3_d_dbm", "poly3_log_dbm"];
     names.extend(poly_cols.iter().take(r.polynomials.len()));
@@ -162,8 +170,11 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
         row.extend(r.polynomials.iter().map(|(_, f)| num(f.rssi_at(d))));
         c.row(row);
     }
-    files.push(c.write(&dir.join("curves.csv"))?);
+    Ok(vec![s.write(&dir.join("samples.csv"))?, p.write(&dir.join("per_distance.csv"))?, c.write(&dir.join("curves.csv"))?])
+}
 
+/// The samples, their mean and spread per distance, and every fitted model.
+fn rssi_chart(r: &RssiDistance, (d0, d1): (f64, f64)) -> Chart {
     let poly_colors = [colors::PURPLE, colors::BROWN, colors::RED];
     let mut series = vec![
         Series::new("samples", colors::GREY, Style::Dots(2, 0.12), r.samples.clone()),
@@ -193,9 +204,11 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
     }
     let chart = Chart::fitted("RSSI against distance (thesis 5.3)", "distance [m]", "RSSI [dBm]", series, 0.04)
         .with_legend(Legend::UpperRight);
-    let chart = Chart { x_range: (0.0, d1 * 1.02), ..chart };
-    files.extend(plot::save(&Figure::single(chart, 1100, 700), dir, "rssi_vs_distance")?);
+    Chart { x_range: (0.0, d1 * 1.02), ..chart }
+}
 
+/// Two panels: the spread per distance, and the range error it causes.
+fn spread_figure(r: &RssiDistance) -> Figure {
     let spread = Chart::fitted(
         "Spread of RSSI per distance",
         "distance [m]",
@@ -219,8 +232,12 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
     )
     .with_legend(Legend::UpperLeft);
     let sens = Chart { y_range: (0.0, sens.y_range.1), ..sens };
-    files.extend(plot::save(&Figure { width: 1400, height: 560, cols: 2, panels: vec![spread, sens] }, dir, "spread_and_sensitivity")?);
+    Figure { width: 1400, height: 560, cols: 2, panels: vec![spread, sens] }
+}
 
+/// `report.md`: the survey, the fits, the flat region, the per-distance
+/// table and the figures.
+fn report_md(r: &RssiDistance, (d0, d1): (f64, f64)) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# RSSI against distance (thesis 5.3), simulated\n");
     let _ = writeln!(
@@ -234,6 +251,19 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
         r.true_model.rssi_at_1m_dbm,
         r.true_model.exponent
     );
+    md_fits(&mut md, r);
+    md_flat_region(&mut md, r, (d0, d1));
+    md_per_distance(&mut md, r);
+    md.push('\n');
+    md.push_str(&report::md_figure("rssi_vs_distance", "RSSI against distance with the fitted models"));
+    md.push('\n');
+    md.push_str(&report::md_figure("spread_and_sensitivity", "Spread of RSSI and the range error it causes"));
+    md.push_str("\nData: `samples.csv`, `per_distance.csv`, `curves.csv`.\n");
+    md
+}
+
+/// The fitted log-distance models and the polynomials.
+fn md_fits(md: &mut String, r: &RssiDistance) {
     let _ = writeln!(md, "## Fitted models\n");
     let mut rows = Vec::new();
     for (name, f) in [("least squares (outliers > 3 robust sigma rejected)", &r.least_squares), ("two-point interpolation (eq. 2.8)", &r.two_point)] {
@@ -263,6 +293,10 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
         })
         .collect();
     md.push_str(&md_table(&["polynomial", "coefficients a0, a1, ...", "rms residual [dB]", "monotone over the survey (invertible)"], &rows));
+}
+
+/// Slopes, drops and range sensitivity below and beyond [`FLAT_FROM_M`].
+fn md_flat_region(md: &mut String, r: &RssiDistance, (d0, d1): (f64, f64)) {
     let _ = writeln!(md, "\n## The flat region beyond {FLAT_FROM_M} m\n");
     let _ = writeln!(
         md,
@@ -285,6 +319,10 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
         "The thesis found the curve nearly flat (within 10 dBm) above about 2 m, so ranging there is poor. The simulated beacon follows its log-distance model exactly, which falls 10 n = {:.1} dB per decade of distance, so it is flat only per metre, not in total: the thesis's real corridor was flatter beyond 2 m than its own fitted model (the same n) says.\n",
         10.0 * r.true_model.exponent
     );
+}
+
+/// The per-distance table.
+fn md_per_distance(md: &mut String, r: &RssiDistance) {
     let _ = writeln!(md, "## Per distance\n");
     let rows: Vec<Vec<String>> = r
         .at
@@ -302,23 +340,18 @@ pub fn write(r: &RssiDistance, dir: &Path) -> Result<Outcome> {
         })
         .collect();
     md.push_str(&md_table(&["distance [m]", "samples", "mean [dBm]", "std [dB]", "least squares [dBm]", "sensitivity [m/dB]", "range error, 1 std [m]"], &rows));
-    md.push('\n');
-    md.push_str(&report::md_figure("rssi_vs_distance", "RSSI against distance with the fitted models"));
-    md.push('\n');
-    md.push_str(&report::md_figure("spread_and_sensitivity", "Spread of RSSI and the range error it causes"));
-    md.push_str("\nData: `samples.csv`, `per_distance.csv`, `curves.csv`.\n");
-    let p = dir.join("report.md");
-    report::write_file(&p, md.as_bytes())?;
-    files.push(p);
+}
+
+/// The summary lines: both fits, the slopes and the drops.
+fn headline(r: &RssiDistance, (d0, d1): (f64, f64)) -> Vec<(String, String)> {
     let ls = &r.least_squares.model;
     let tp = &r.two_point.model;
-    let headline = vec![
+    vec![
         ("least squares".into(), format!("A = {:.2} dBm, n = {:.3} (true {:.2}, {:.3})", ls.rssi_at_1m_dbm, ls.exponent, r.true_model.rssi_at_1m_dbm, r.true_model.exponent)),
         ("two-point".into(), format!("A = {:.2} dBm, n = {:.3}", tp.rssi_at_1m_dbm, tp.exponent)),
         ("slope below / beyond 2 m".into(), format!("{:.2} / {:.2} dB/m", r.slope_near_db_per_m, r.slope_far_db_per_m)),
         ("mean RSSI change".into(), format!("{:.1} dB from {d0} to 2 m, {:.1} dB from 2 to {d1} m", r.drop_below_2m_db, r.drop_beyond_2m_db)),
-    ];
-    Ok(Outcome { name: RssiVsDistance.name(), title: RssiVsDistance.title(), headline, files })
+    ]
 }
 
 /// Experiment 5.3 on [`setup::corridor_config`].

@@ -14,7 +14,7 @@
 //! published only after motion).
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use beaconloc::locate::{self, resolve_models, Calibrate, Method, ModelSource};
 use beaconloc::metrics::{self, ErrorStats};
@@ -201,18 +201,44 @@ fn point_chart(r: &Localization, k: usize, v: ((f64, f64), (f64, f64)), title: S
 /// all of them, the error CDFs, the map, and `report.md`.
 pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Result<Outcome> {
     report::create_dir(dir)?;
-    let mut files = Vec::new();
+    let mut files = write_csvs(r, dir)?;
+    files.extend(write_point_plots(r, dir)?);
+    files.extend(write_cdf_plot(r, dir)?);
+    files.extend(write_map_plot(r, dir)?);
+    let p = dir.join("report.md");
+    report::write_file(&p, report_md(r, spread)?.as_bytes())?;
+    files.push(p);
+    Ok(Outcome { name: Localization::NAME, title: Localization::TITLE, headline: headline(r), files })
+}
 
+/// `beacons.csv`, `truth.csv`, `estimates.csv`, `per_point.csv` and
+/// `error_cdf.csv`, in that order.
+fn write_csvs(r: &Localization, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut b = Csv::new(&["id", "x", "y", "true_rssi_at_1m", "true_exponent", "fitted_rssi_at_1m", "fitted_exponent", "fitted_from"]);
     for ((id, p), (t, f, src)) in r.beacons.iter().zip(&r.models) {
         b.row(vec![id.clone(), num(p.x), num(p.y), num(t.rssi_at_1m_dbm), num(t.exponent), num(f.rssi_at_1m_dbm), num(f.exponent), src.to_string()]);
     }
-    files.push(b.write(&dir.join("beacons.csv"))?);
     let mut tr = Csv::new(&["t", "x", "y"]);
     for &(t, x, y) in &r.truth {
         tr.row(vec![num(t), num(x), num(y)]);
     }
-    files.push(tr.write(&dir.join("truth.csv"))?);
+    let mut cdf = Csv::new(&["method", "error_m", "fraction"]);
+    for m in &r.methods {
+        for (e, f) in ecdf(&m.parked_errors) {
+            cdf.row(vec![m.key.to_string(), num(e), num(f)]);
+        }
+    }
+    Ok(vec![
+        b.write(&dir.join("beacons.csv"))?,
+        tr.write(&dir.join("truth.csv"))?,
+        estimates_csv(r).write(&dir.join("estimates.csv"))?,
+        per_point_csv(r).write(&dir.join("per_point.csv"))?,
+        cdf.write(&dir.join("error_cdf.csv"))?,
+    ])
+}
+
+/// Every estimate with the point it was made at and its error, if scored.
+fn estimates_csv(r: &Localization) -> Csv {
     let point_of = |t: f64| r.points.iter().position(|p| t >= p.0 && t <= p.1);
     let mut est = Csv::new(&["method", "t", "x", "y", "point", "error_m"]);
     for m in &r.methods {
@@ -233,7 +259,11 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
             ]);
         }
     }
-    files.push(est.write(&dir.join("estimates.csv"))?);
+    est
+}
+
+/// Per point and method: the error statistics while parked there.
+fn per_point_csv(r: &Localization) -> Csv {
     let mut pp = Csv::new(&["point", "x", "y", "method", "n", "mean_m", "median_m", "p90_m", "max_m"]);
     for (k, (_, _, p)) in r.points.iter().enumerate() {
         for m in &r.methods {
@@ -251,26 +281,12 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
             ]);
         }
     }
-    files.push(pp.write(&dir.join("per_point.csv"))?);
-    let mut cdf = Csv::new(&["method", "error_m", "fraction"]);
-    let mut cdf_series = Vec::new();
-    for (i, m) in r.methods.iter().enumerate() {
-        let c = ecdf(&m.parked_errors);
-        for &(e, f) in &c {
-            cdf.row(vec![m.key.to_string(), num(e), num(f)]);
-        }
-        // A step curve: each sample raises the fraction where it lies.
-        let mut steps = vec![(0.0, 0.0)];
-        let mut prev = 0.0;
-        for &(e, f) in &c {
-            steps.push((e, prev));
-            steps.push((e, f));
-            prev = f;
-        }
-        cdf_series.push(Series::new(m.name, METHOD_COLORS[i % METHOD_COLORS.len()], Style::Line(3), steps));
-    }
-    files.push(cdf.write(&dir.join("error_cdf.csv"))?);
+    pp
+}
 
+/// One scatter per point (`point_NN`), then all of them in `points_grid`.
+fn write_point_plots(r: &Localization, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
     let v = view(r, 1.5);
     for k in 0..r.points.len() {
         let p = r.points[k].2;
@@ -288,7 +304,23 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
     key.legend = Legend::UpperLeft;
     grid.push(key);
     files.extend(plot::save(&Figure { width: 1800, height: 2000, cols: 3, panels: grid }, dir, "points_grid")?);
+    Ok(files)
+}
 
+/// The parked errors' CDF per method, as step curves (`error_cdf`).
+fn write_cdf_plot(r: &Localization, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut cdf_series = Vec::new();
+    for (i, m) in r.methods.iter().enumerate() {
+        // A step curve: each sample raises the fraction where it lies.
+        let mut steps = vec![(0.0, 0.0)];
+        let mut prev = 0.0;
+        for (e, f) in ecdf(&m.parked_errors) {
+            steps.push((e, prev));
+            steps.push((e, f));
+            prev = f;
+        }
+        cdf_series.push(Series::new(m.name, METHOD_COLORS[i % METHOD_COLORS.len()], Style::Line(3), steps));
+    }
     let max_err = r.methods.iter().filter_map(|m| m.stats_parked.map(|s| s.max_m)).fold(0.0, f64::max);
     let cdf_chart = Chart::fitted(
         "Position error CDF, parked at the 11 points",
@@ -299,10 +331,17 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
     )
     .with_ranges((0.0, (1.03 * max_err).clamp(1.0, 20.0)), (0.0, 1.02))
     .with_legend(Legend::LowerRight);
-    files.extend(plot::save(&Figure::single(cdf_chart, 1000, 650), dir, "error_cdf")?);
+    plot::save(&Figure::single(cdf_chart, 1000, 650), dir, "error_cdf")
+}
 
+/// The true and estimated tracks: trilateration's fixes and the particle
+/// filter's tracks side by side (`map`).
+fn write_map_plot(r: &Localization, dir: &Path) -> Result<Vec<PathBuf>> {
     // Room above the area for the legend.
-    let mv = { let v = view(r, 0.8); (v.0, (v.1 .0, v.1 .1 + 2.2)) };
+    let mv = {
+        let v = view(r, 0.8);
+        (v.0, (v.1 .0, v.1 .1 + 2.2))
+    };
     let map_panel = |title: &str, pf: bool| {
         let mut map = base_series(r);
         map.insert(0, Series::new("true track", colors::BLACK, Style::Dashed(2), r.truth.iter().map(|t| (t.1, t.2)).collect()));
@@ -318,8 +357,11 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
         Chart { title: title.into(), x_label: "x [m]".into(), y_label: "y [m]".into(), x_range: mv.0, y_range: mv.1, series: map, legend: Legend::UpperRight }
     };
     let panels = vec![map_panel("Trilateration fixes (once per second)", false), map_panel("Particle filter tracks", true)];
-    files.extend(plot::save(&Figure { width: 1800, height: 860, cols: 2, panels }, dir, "map")?);
+    plot::save(&Figure { width: 1800, height: 860, cols: 2, panels }, dir, "map")
+}
 
+/// `report.md`: the setup, the models, the error tables and the figures.
+fn report_md(r: &Localization, spread: Option<&SeedSpread>) -> Result<String> {
     let mut md = String::new();
     let _ = writeln!(md, "# Localization at the 11 points (thesis 5.5), simulated\n");
     let _ = writeln!(
@@ -329,6 +371,24 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
         r.beacons.iter().map(|b| b.0.as_str()).collect::<Vec<_>>().join(", "),
         r.points.len()
     );
+    md_models(&mut md, r)?;
+    md_overall_errors(&mut md, r);
+    if let Some(sp) = spread {
+        md_seed_spread(&mut md, sp);
+    }
+    md_per_point(&mut md, r);
+    let _ = writeln!(md, "\nThe thesis: with the fitted models trilateration scattered far outside the map; the hand-tuned a = 50, b = 50 gave a tighter scatter; the particle filter published fewer points (only after motion).\n");
+    md.push_str(&report::md_figure("points_grid", "Estimates while parked at each point (one panel per point; per-point files point_01 ... point_11)"));
+    md.push('\n');
+    md.push_str(&report::md_figure("error_cdf", "Error CDFs over the parked estimates"));
+    md.push('\n');
+    md.push_str(&report::md_figure("map", "True and estimated tracks"));
+    md.push_str("\nData: `estimates.csv`, `per_point.csv`, `error_cdf.csv`, `truth.csv`, `beacons.csv`.\n");
+    Ok(md)
+}
+
+/// The path-loss models section: true, fitted and hand-tuned.
+fn md_models(md: &mut String, r: &Localization) -> Result<()> {
     let _ = writeln!(md, "## Path-loss models\n");
     let rows: Vec<Vec<String>> = r
         .beacons
@@ -341,6 +401,11 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
     md.push_str(&md_table(&["beacon", "true A [dBm] / n", "fitted A [dBm] / n", "fitted from"], &rows));
     let h = hand_tuned()?;
     let _ = writeln!(md, "\nHand-tuned (a = 50, b = 50): A = {} dBm, n = {} for every beacon.\n", h.rssi_at_1m_dbm, h.exponent);
+    Ok(())
+}
+
+/// The error over all points, one row per method.
+fn md_overall_errors(md: &mut String, r: &Localization) {
     let _ = writeln!(md, "## Error over all points, m\n");
     let stat_cells = |s: Option<ErrorStats>| match s {
         Some(s) => vec![s.count.to_string(), fixed(s.mean_m, 3), fixed(s.median_m, 3), fixed(s.p90_m, 3), fixed(s.max_m, 3)],
@@ -358,22 +423,28 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
         })
         .collect();
     md.push_str(&md_table(&["method", "estimates while parked", "mean", "median", "p90", "max", "mean over the whole run", "flagged outside the area"], &rows));
-    if let Some(sp) = spread {
-        let _ = writeln!(md, "\nMean parked error at other seeds, m:\n");
-        let mut head = vec!["method".to_string()];
-        head.extend(sp.seeds.iter().map(|s| format!("seed {s}")));
-        let head_ref: Vec<&str> = head.iter().map(|s| s.as_str()).collect();
-        let rows: Vec<Vec<String>> = sp
-            .means
-            .iter()
-            .map(|(name, v)| {
-                let mut row = vec![name.to_string()];
-                row.extend(v.iter().map(|x| fixed(*x, 3)));
-                row
-            })
-            .collect();
-        md.push_str(&md_table(&head_ref, &rows));
-    }
+}
+
+/// The mean parked error of each method at the other seeds.
+fn md_seed_spread(md: &mut String, sp: &SeedSpread) {
+    let _ = writeln!(md, "\nMean parked error at other seeds, m:\n");
+    let mut head = vec!["method".to_string()];
+    head.extend(sp.seeds.iter().map(|s| format!("seed {s}")));
+    let head_ref: Vec<&str> = head.iter().map(|s| s.as_str()).collect();
+    let rows: Vec<Vec<String>> = sp
+        .means
+        .iter()
+        .map(|(name, v)| {
+            let mut row = vec![name.to_string()];
+            row.extend(v.iter().map(|x| fixed(*x, 3)));
+            row
+        })
+        .collect();
+    md.push_str(&md_table(&head_ref, &rows));
+}
+
+/// The error per point and method, each point linked to its scatter.
+fn md_per_point(md: &mut String, r: &Localization) {
     let _ = writeln!(md, "\n## Error per point, m (mean / median / p90)\n");
     let mut head = vec!["point".to_string(), "true (x, y) [m]".into()];
     head.extend(r.methods.iter().map(|m| m.name.to_string()));
@@ -392,18 +463,11 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
         })
         .collect();
     md.push_str(&md_table(&head_ref, &rows));
-    let _ = writeln!(md, "\nThe thesis: with the fitted models trilateration scattered far outside the map; the hand-tuned a = 50, b = 50 gave a tighter scatter; the particle filter published fewer points (only after motion).\n");
-    md.push_str(&report::md_figure("points_grid", "Estimates while parked at each point (one panel per point; per-point files point_01 ... point_11)"));
-    md.push('\n');
-    md.push_str(&report::md_figure("error_cdf", "Error CDFs over the parked estimates"));
-    md.push('\n');
-    md.push_str(&report::md_figure("map", "True and estimated tracks"));
-    md.push_str("\nData: `estimates.csv`, `per_point.csv`, `error_cdf.csv`, `truth.csv`, `beacons.csv`.\n");
-    let p = dir.join("report.md");
-    report::write_file(&p, md.as_bytes())?;
-    files.push(p);
-    let headline = r
-        .methods
+}
+
+/// The summary line per method: its parked error statistics.
+fn headline(r: &Localization) -> Vec<(String, String)> {
+    r.methods
         .iter()
         .map(|m| {
             let s = m.stats_parked;
@@ -413,8 +477,7 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
                     .unwrap_or_else(|| "no estimate".into()),
             )
         })
-        .collect();
-    Ok(Outcome { name: Localization::NAME, title: Localization::TITLE, headline, files })
+        .collect()
 }
 
 impl Localization {

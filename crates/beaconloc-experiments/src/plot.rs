@@ -9,6 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -252,103 +253,7 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scal
         .draw()
         .map_err(err)?;
     for s in &c.series {
-        let color = s.color;
-        let labelled = s.label.is_some();
-        let w = |v: u32| px(v as f64);
-        let anno = match &s.style {
-            Style::Line(width) => {
-                let st = color.stroke_width(w(*width));
-                let a = chart.draw_series(LineSeries::new(s.points.iter().copied(), st)).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
-                }
-                a
-            }
-            Style::Dashed(width) => {
-                let st = color.stroke_width(w(*width));
-                let a = chart
-                    .draw_series(DashedLineSeries::new(s.points.iter().copied(), w(7), w(5), st))
-                    .map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| {
-                        EmptyElement::at((x, y))
-                            + PathElement::new(vec![(0, 0), (7, 0)], st)
-                            + PathElement::new(vec![(12, 0), (19, 0)], st)
-                    });
-                }
-                a
-            }
-            Style::Dots(r, alpha) => {
-                let (r, st) = (w(*r), color.mix(*alpha).filled());
-                let a = chart.draw_series(s.points.iter().map(|&p| Circle::new(p, r, st))).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| Circle::new((x + 11, y), r.max(3), color.filled()));
-                }
-                a
-            }
-            Style::Crosses(size) => {
-                let (size, st) = (w(*size), color.stroke_width(w(3)));
-                let a = chart.draw_series(s.points.iter().map(|&p| Cross::new(p, size, st))).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| Cross::new((x + 11, y), 6, st));
-                }
-                a
-            }
-            Style::Triangles(size) => {
-                let (size, st) = (w(*size), color.filled());
-                let a = chart.draw_series(s.points.iter().map(|&p| TriangleMarker::new(p, size, st))).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| TriangleMarker::new((x + 11, y), 7, st));
-                }
-                a
-            }
-            Style::Bars(width) => {
-                let half = width / 2.0;
-                let st = color.mix(0.6).filled();
-                let a = chart
-                    .draw_series(s.points.iter().map(|&(x, y)| Rectangle::new([(x - half, 0.0), (x + half, y)], st)))
-                    .map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| Rectangle::new([(x + 4, y - 6), (x + 18, y + 6)], st));
-                }
-                a
-            }
-            Style::ErrorBars(half) => {
-                let st = color.stroke_width(w(2));
-                let cap = 0.006 * (c.x_range.1 - c.x_range.0);
-                let bars = s.points.iter().zip(half).flat_map(|(&(x, y), &h)| {
-                    [
-                        PathElement::new(vec![(x, y - h), (x, y + h)], st),
-                        PathElement::new(vec![(x - cap, y - h), (x + cap, y - h)], st),
-                        PathElement::new(vec![(x - cap, y + h), (x + cap, y + h)], st),
-                    ]
-                });
-                let a = chart.draw_series(bars).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| PathElement::new(vec![(x + 11, y - 7), (x + 11, y + 7)], st));
-                }
-                a
-            }
-            Style::Segments(width) => {
-                let st = color.stroke_width(w(*width));
-                let a = chart
-                    .draw_series(s.points.chunks_exact(2).map(|p| PathElement::new(vec![p[0], p[1]], st)))
-                    .map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
-                }
-                a
-            }
-            Style::Text(labels, size) => {
-                let f = font(w(*size));
-                chart
-                    .draw_series(s.points.iter().zip(labels).map(|(&p, l)| Text::new(l.clone(), p, f.clone())))
-                    .map_err(err)?
-            }
-        };
-        if let Some(l) = &s.label {
-            anno.label(l.clone());
-        }
+        draw_series(&mut chart, s, c.x_range, &px)?;
     }
     let pos = match c.legend {
         Legend::UpperRight => SeriesLabelPosition::UpperRight,
@@ -367,6 +272,115 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scal
             .border_style(colors::GREY)
             .draw()
             .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Draws one series on `chart` and, when it has a label, its legend entry;
+/// `x_range` sizes the error bars' caps, `px` scales pixel sizes.
+fn draw_series<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    s: &Series,
+    x_range: (f64, f64),
+    px: &dyn Fn(f64) -> u32,
+) -> std::result::Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let color = s.color;
+    let labelled = s.label.is_some();
+    let w = |v: u32| px(v as f64);
+    let anno = match &s.style {
+        Style::Line(width) => {
+            let st = color.stroke_width(w(*width));
+            let a = chart.draw_series(LineSeries::new(s.points.iter().copied(), st)).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
+            }
+            a
+        }
+        Style::Dashed(width) => {
+            let st = color.stroke_width(w(*width));
+            let a = chart
+                .draw_series(DashedLineSeries::new(s.points.iter().copied(), w(7), w(5), st))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (7, 0)], st)
+                        + PathElement::new(vec![(12, 0), (19, 0)], st)
+                });
+            }
+            a
+        }
+        Style::Dots(r, alpha) => {
+            let (r, st) = (w(*r), color.mix(*alpha).filled());
+            let a = chart.draw_series(s.points.iter().map(|&p| Circle::new(p, r, st))).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Circle::new((x + 11, y), r.max(3), color.filled()));
+            }
+            a
+        }
+        Style::Crosses(size) => {
+            let (size, st) = (w(*size), color.stroke_width(w(3)));
+            let a = chart.draw_series(s.points.iter().map(|&p| Cross::new(p, size, st))).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Cross::new((x + 11, y), 6, st));
+            }
+            a
+        }
+        Style::Triangles(size) => {
+            let (size, st) = (w(*size), color.filled());
+            let a = chart.draw_series(s.points.iter().map(|&p| TriangleMarker::new(p, size, st))).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| TriangleMarker::new((x + 11, y), 7, st));
+            }
+            a
+        }
+        Style::Bars(width) => {
+            let half = width / 2.0;
+            let st = color.mix(0.6).filled();
+            let a = chart
+                .draw_series(s.points.iter().map(|&(x, y)| Rectangle::new([(x - half, 0.0), (x + half, y)], st)))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Rectangle::new([(x + 4, y - 6), (x + 18, y + 6)], st));
+            }
+            a
+        }
+        Style::ErrorBars(half) => {
+            let st = color.stroke_width(w(2));
+            let cap = 0.006 * (x_range.1 - x_range.0);
+            let bars = s.points.iter().zip(half).flat_map(|(&(x, y), &h)| {
+                [
+                    PathElement::new(vec![(x, y - h), (x, y + h)], st),
+                    PathElement::new(vec![(x - cap, y - h), (x + cap, y - h)], st),
+                    PathElement::new(vec![(x - cap, y + h), (x + cap, y + h)], st),
+                ]
+            });
+            let a = chart.draw_series(bars).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| PathElement::new(vec![(x + 11, y - 7), (x + 11, y + 7)], st));
+            }
+            a
+        }
+        Style::Segments(width) => {
+            let st = color.stroke_width(w(*width));
+            let a = chart
+                .draw_series(s.points.chunks_exact(2).map(|p| PathElement::new(vec![p[0], p[1]], st)))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
+            }
+            a
+        }
+        Style::Text(labels, size) => {
+            let f = font(w(*size));
+            chart
+                .draw_series(s.points.iter().zip(labels).map(|(&p, l)| Text::new(l.clone(), p, f.clone())))
+                .map_err(err)?
+        }
+    };
+    if let Some(l) = &s.label {
+        anno.label(l.clone());
     }
     Ok(())
 }
