@@ -37,6 +37,7 @@ pub mod recovery;
 pub mod report;
 pub mod setup;
 pub mod stats;
+pub mod track;
 pub mod variability;
 
 /// Errors of the experiments.

@@ -54,6 +54,12 @@ pub mod colors {
     pub const GREY: RGBColor = RGBColor(127, 127, 127);
     /// Near black.
     pub const BLACK: RGBColor = RGBColor(20, 20, 20);
+    /// Cyan.
+    pub const CYAN: RGBColor = RGBColor(23, 190, 207);
+    /// Olive.
+    pub const OLIVE: RGBColor = RGBColor(188, 189, 34);
+    /// Pink.
+    pub const PINK: RGBColor = RGBColor(227, 119, 194);
 }
 
 /// How a series is drawn.
@@ -77,6 +83,9 @@ pub enum Style {
     Segments(u32),
     /// A text label at each point (beacon names), this font size, px.
     Text(Vec<String>, u32),
+    /// Filled rectangles: points 0-1, 2-3, ... are opposite corners
+    /// (occupied map cells).
+    Rects,
 }
 
 /// One data series of a chart.
@@ -230,7 +239,32 @@ fn tick(v: f64, range: (f64, f64)) -> String {
     }
 }
 
-fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scale: f64) -> std::result::Result<(), String> {
+/// Where a chart's plotting area (inside the axes) landed in the image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlotArea {
+    /// Pixel columns of the left and right edges.
+    pub x_px: (i32, i32),
+    /// Pixel rows of the top and bottom edges.
+    pub y_px: (i32, i32),
+    /// The x range shown, data units.
+    pub x_range: (f64, f64),
+    /// The y range shown, data units.
+    pub y_range: (f64, f64),
+}
+
+impl PlotArea {
+    /// The pixel `(column, row)` where data point `(x, y)` is drawn; outside
+    /// the area for points outside the ranges.
+    pub fn pixel(&self, x: f64, y: f64) -> (f64, f64) {
+        let u = (x - self.x_range.0) / (self.x_range.1 - self.x_range.0);
+        let v = (y - self.y_range.0) / (self.y_range.1 - self.y_range.0);
+        let col = self.x_px.0 as f64 + u * (self.x_px.1 - self.x_px.0) as f64;
+        let row = self.y_px.1 as f64 - v * (self.y_px.1 - self.y_px.0) as f64;
+        (col, row)
+    }
+}
+
+fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scale: f64) -> std::result::Result<PlotArea, String> {
     let px = |v: f64| (v * scale).round().max(1.0) as u32;
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let mut chart = ChartBuilder::on(area)
@@ -255,12 +289,14 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scal
     for s in &c.series {
         draw_series(&mut chart, s, c.x_range, &px)?;
     }
+    let (cols, rows) = chart.plotting_area().get_pixel_range();
+    let placed = PlotArea { x_px: (cols.start, cols.end), y_px: (rows.start, rows.end), x_range: c.x_range, y_range: c.y_range };
     let pos = match c.legend {
         Legend::UpperRight => SeriesLabelPosition::UpperRight,
         Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
         Legend::LowerRight => SeriesLabelPosition::LowerRight,
         Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-        Legend::None => return Ok(()),
+        Legend::None => return Ok(placed),
     };
     if c.series.iter().any(|s| s.label.is_some()) {
         chart
@@ -273,7 +309,7 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scal
             .draw()
             .map_err(err)?;
     }
-    Ok(())
+    Ok(placed)
 }
 
 /// Draws one series on `chart` and, when it has a label, its legend entry;
@@ -372,6 +408,16 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
             }
             a
         }
+        Style::Rects => {
+            let st = color.filled();
+            let a = chart
+                .draw_series(s.points.chunks_exact(2).map(|p| Rectangle::new([p[0], p[1]], st)))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Rectangle::new([(x + 4, y - 6), (x + 18, y + 6)], st));
+            }
+            a
+        }
         Style::Text(labels, size) => {
             let f = font(w(*size));
             chart
@@ -398,6 +444,49 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
         draw_chart(area, chart, scale)?;
     }
     root.present().map_err(|e| e.to_string())
+}
+
+fn draw_stacked<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[(Chart, u32)], scale: f64) -> std::result::Result<Vec<PlotArea>, String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut placed = Vec::new();
+    let mut rest = root;
+    for (i, (chart, height)) in panels.iter().enumerate() {
+        if i + 1 == panels.len() {
+            placed.push(draw_chart(&rest, chart, scale)?);
+            break;
+        }
+        let (top, bottom) = rest.split_vertically(*height);
+        placed.push(draw_chart(&top, chart, scale)?);
+        rest = bottom;
+    }
+    rest.present().map_err(|e| e.to_string())?;
+    Ok(placed)
+}
+
+/// Draws `panels`, each `(chart, height in px)`, stacked top to bottom in
+/// one figure `width` px wide, fonts and margins times `scale`, to `path`:
+/// a PNG for `.png`, an SVG for `.svg` (either case). Returns where each
+/// panel's plotting area landed.
+///
+/// Errors: [`Error::Plot`] naming `path` for any other extension, for no
+/// panel, or when drawing fails; [`Error::Io`] when the SVG cannot be written.
+pub fn save_stacked(path: &Path, width: u32, scale: f64, panels: &[(Chart, u32)]) -> Result<Vec<PlotArea>> {
+    let plot_err = |message: String| Error::Plot { path: path.to_path_buf(), message };
+    if panels.is_empty() {
+        return Err(plot_err("a figure needs at least one panel".into()));
+    }
+    register_font()?;
+    let height: u32 = panels.iter().map(|p| p.1).sum();
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("png") => draw_stacked(BitMapBackend::new(path, (width, height)).into_drawing_area(), panels, scale).map_err(plot_err),
+        Some("svg") => {
+            let mut text = String::new();
+            let placed = draw_stacked(SVGBackend::with_string(&mut text, (width, height)).into_drawing_area(), panels, scale).map_err(plot_err)?;
+            crate::report::write_file(path, text.as_bytes())?;
+            Ok(placed)
+        }
+        _ => Err(plot_err("unknown image type: the file name must end in .png or .svg".into())),
+    }
 }
 
 /// Draws `fig` to `dir/<stem>.png` and `dir/<stem>.svg`; returns both paths.
