@@ -19,7 +19,7 @@ const PARAMS: &str = "
     path_loss_exponent: 2.2
 ";
 
-fn main() -> Result<(), beaconloc_ros::NodeError> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let settings = NodeParams::from_yaml(PARAMS)?.validate()?;
     println!("namespace {}, odometry from {}", settings.namespace, settings.odom_topic);
     println!(
@@ -33,7 +33,7 @@ fn main() -> Result<(), beaconloc_ros::NodeError> {
     println!("default model A = {} dBm, n = {}; group id {:?}", m.rssi_at_1m_dbm, m.exponent, settings.group_id);
 
     let typo = PARAMS.replace("filter: kalman", "filter: kalmann");
-    match NodeParams::from_yaml(&typo).and_then(|p| p.validate()) {
+    match NodeParams::from_yaml(&typo)?.validate() {
         Ok(_) => println!("`filter: kalmann` was accepted"),
         Err(e) => println!("`filter: kalmann` is refused: {e}"),
     }
