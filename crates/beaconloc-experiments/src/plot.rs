@@ -9,6 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -53,6 +54,12 @@ pub mod colors {
     pub const GREY: RGBColor = RGBColor(127, 127, 127);
     /// Near black.
     pub const BLACK: RGBColor = RGBColor(20, 20, 20);
+    /// Cyan.
+    pub const CYAN: RGBColor = RGBColor(23, 190, 207);
+    /// Olive.
+    pub const OLIVE: RGBColor = RGBColor(188, 189, 34);
+    /// Pink.
+    pub const PINK: RGBColor = RGBColor(227, 119, 194);
 }
 
 /// How a series is drawn.
@@ -76,6 +83,9 @@ pub enum Style {
     Segments(u32),
     /// A text label at each point (beacon names), this font size, px.
     Text(Vec<String>, u32),
+    /// Filled rectangles: points 0-1, 2-3, ... are opposite corners
+    /// (occupied map cells).
+    Rects,
 }
 
 /// One data series of a chart.
@@ -229,7 +239,32 @@ fn tick(v: f64, range: (f64, f64)) -> String {
     }
 }
 
-fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scale: f64) -> std::result::Result<(), String> {
+/// Where a chart's plotting area (inside the axes) landed in the image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlotArea {
+    /// Pixel columns of the left and right edges.
+    pub x_px: (i32, i32),
+    /// Pixel rows of the top and bottom edges.
+    pub y_px: (i32, i32),
+    /// The x range shown, data units.
+    pub x_range: (f64, f64),
+    /// The y range shown, data units.
+    pub y_range: (f64, f64),
+}
+
+impl PlotArea {
+    /// The pixel `(column, row)` where data point `(x, y)` is drawn; outside
+    /// the area for points outside the ranges.
+    pub fn pixel(&self, x: f64, y: f64) -> (f64, f64) {
+        let u = (x - self.x_range.0) / (self.x_range.1 - self.x_range.0);
+        let v = (y - self.y_range.0) / (self.y_range.1 - self.y_range.0);
+        let col = self.x_px.0 as f64 + u * (self.x_px.1 - self.x_px.0) as f64;
+        let row = self.y_px.1 as f64 - v * (self.y_px.1 - self.y_px.0) as f64;
+        (col, row)
+    }
+}
+
+fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scale: f64) -> std::result::Result<PlotArea, String> {
     let px = |v: f64| (v * scale).round().max(1.0) as u32;
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let mut chart = ChartBuilder::on(area)
@@ -252,110 +287,16 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scal
         .draw()
         .map_err(err)?;
     for s in &c.series {
-        let color = s.color;
-        let labelled = s.label.is_some();
-        let w = |v: u32| px(v as f64);
-        let anno = match &s.style {
-            Style::Line(width) => {
-                let st = color.stroke_width(w(*width));
-                let a = chart.draw_series(LineSeries::new(s.points.iter().copied(), st)).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
-                }
-                a
-            }
-            Style::Dashed(width) => {
-                let st = color.stroke_width(w(*width));
-                let a = chart
-                    .draw_series(DashedLineSeries::new(s.points.iter().copied(), w(7), w(5), st))
-                    .map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| {
-                        EmptyElement::at((x, y))
-                            + PathElement::new(vec![(0, 0), (7, 0)], st)
-                            + PathElement::new(vec![(12, 0), (19, 0)], st)
-                    });
-                }
-                a
-            }
-            Style::Dots(r, alpha) => {
-                let (r, st) = (w(*r), color.mix(*alpha).filled());
-                let a = chart.draw_series(s.points.iter().map(|&p| Circle::new(p, r, st))).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| Circle::new((x + 11, y), r.max(3), color.filled()));
-                }
-                a
-            }
-            Style::Crosses(size) => {
-                let (size, st) = (w(*size), color.stroke_width(w(3)));
-                let a = chart.draw_series(s.points.iter().map(|&p| Cross::new(p, size, st))).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| Cross::new((x + 11, y), 6, st));
-                }
-                a
-            }
-            Style::Triangles(size) => {
-                let (size, st) = (w(*size), color.filled());
-                let a = chart.draw_series(s.points.iter().map(|&p| TriangleMarker::new(p, size, st))).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| TriangleMarker::new((x + 11, y), 7, st));
-                }
-                a
-            }
-            Style::Bars(width) => {
-                let half = width / 2.0;
-                let st = color.mix(0.6).filled();
-                let a = chart
-                    .draw_series(s.points.iter().map(|&(x, y)| Rectangle::new([(x - half, 0.0), (x + half, y)], st)))
-                    .map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| Rectangle::new([(x + 4, y - 6), (x + 18, y + 6)], st));
-                }
-                a
-            }
-            Style::ErrorBars(half) => {
-                let st = color.stroke_width(w(2));
-                let cap = 0.006 * (c.x_range.1 - c.x_range.0);
-                let bars = s.points.iter().zip(half).flat_map(|(&(x, y), &h)| {
-                    [
-                        PathElement::new(vec![(x, y - h), (x, y + h)], st),
-                        PathElement::new(vec![(x - cap, y - h), (x + cap, y - h)], st),
-                        PathElement::new(vec![(x - cap, y + h), (x + cap, y + h)], st),
-                    ]
-                });
-                let a = chart.draw_series(bars).map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| PathElement::new(vec![(x + 11, y - 7), (x + 11, y + 7)], st));
-                }
-                a
-            }
-            Style::Segments(width) => {
-                let st = color.stroke_width(w(*width));
-                let a = chart
-                    .draw_series(s.points.chunks_exact(2).map(|p| PathElement::new(vec![p[0], p[1]], st)))
-                    .map_err(err)?;
-                if labelled {
-                    a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
-                }
-                a
-            }
-            Style::Text(labels, size) => {
-                let f = font(w(*size));
-                chart
-                    .draw_series(s.points.iter().zip(labels).map(|(&p, l)| Text::new(l.clone(), p, f.clone())))
-                    .map_err(err)?
-            }
-        };
-        if let Some(l) = &s.label {
-            anno.label(l.clone());
-        }
+        draw_series(&mut chart, s, c.x_range, &px)?;
     }
+    let (cols, rows) = chart.plotting_area().get_pixel_range();
+    let placed = PlotArea { x_px: (cols.start, cols.end), y_px: (rows.start, rows.end), x_range: c.x_range, y_range: c.y_range };
     let pos = match c.legend {
         Legend::UpperRight => SeriesLabelPosition::UpperRight,
         Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
         Legend::LowerRight => SeriesLabelPosition::LowerRight,
         Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-        Legend::None => return Ok(()),
+        Legend::None => return Ok(placed),
     };
     if c.series.iter().any(|s| s.label.is_some()) {
         chart
@@ -367,6 +308,125 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Chart, scal
             .border_style(colors::GREY)
             .draw()
             .map_err(err)?;
+    }
+    Ok(placed)
+}
+
+/// Draws one series on `chart` and, when it has a label, its legend entry;
+/// `x_range` sizes the error bars' caps, `px` scales pixel sizes.
+fn draw_series<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    s: &Series,
+    x_range: (f64, f64),
+    px: &dyn Fn(f64) -> u32,
+) -> std::result::Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let color = s.color;
+    let labelled = s.label.is_some();
+    let w = |v: u32| px(v as f64);
+    let anno = match &s.style {
+        Style::Line(width) => {
+            let st = color.stroke_width(w(*width));
+            let a = chart.draw_series(LineSeries::new(s.points.iter().copied(), st)).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
+            }
+            a
+        }
+        Style::Dashed(width) => {
+            let st = color.stroke_width(w(*width));
+            let a = chart
+                .draw_series(DashedLineSeries::new(s.points.iter().copied(), w(7), w(5), st))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (7, 0)], st)
+                        + PathElement::new(vec![(12, 0), (19, 0)], st)
+                });
+            }
+            a
+        }
+        Style::Dots(r, alpha) => {
+            let (r, st) = (w(*r), color.mix(*alpha).filled());
+            let a = chart.draw_series(s.points.iter().map(|&p| Circle::new(p, r, st))).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Circle::new((x + 11, y), r.max(3), color.filled()));
+            }
+            a
+        }
+        Style::Crosses(size) => {
+            let (size, st) = (w(*size), color.stroke_width(w(3)));
+            let a = chart.draw_series(s.points.iter().map(|&p| Cross::new(p, size, st))).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Cross::new((x + 11, y), 6, st));
+            }
+            a
+        }
+        Style::Triangles(size) => {
+            let (size, st) = (w(*size), color.filled());
+            let a = chart.draw_series(s.points.iter().map(|&p| TriangleMarker::new(p, size, st))).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| TriangleMarker::new((x + 11, y), 7, st));
+            }
+            a
+        }
+        Style::Bars(width) => {
+            let half = width / 2.0;
+            let st = color.mix(0.6).filled();
+            let a = chart
+                .draw_series(s.points.iter().map(|&(x, y)| Rectangle::new([(x - half, 0.0), (x + half, y)], st)))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Rectangle::new([(x + 4, y - 6), (x + 18, y + 6)], st));
+            }
+            a
+        }
+        Style::ErrorBars(half) => {
+            let st = color.stroke_width(w(2));
+            let cap = 0.006 * (x_range.1 - x_range.0);
+            let bars = s.points.iter().zip(half).flat_map(|(&(x, y), &h)| {
+                [
+                    PathElement::new(vec![(x, y - h), (x, y + h)], st),
+                    PathElement::new(vec![(x - cap, y - h), (x + cap, y - h)], st),
+                    PathElement::new(vec![(x - cap, y + h), (x + cap, y + h)], st),
+                ]
+            });
+            let a = chart.draw_series(bars).map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| PathElement::new(vec![(x + 11, y - 7), (x + 11, y + 7)], st));
+            }
+            a
+        }
+        Style::Segments(width) => {
+            let st = color.stroke_width(w(*width));
+            let a = chart
+                .draw_series(s.points.chunks_exact(2).map(|p| PathElement::new(vec![p[0], p[1]], st)))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], st));
+            }
+            a
+        }
+        Style::Rects => {
+            let st = color.filled();
+            let a = chart
+                .draw_series(s.points.chunks_exact(2).map(|p| Rectangle::new([p[0], p[1]], st)))
+                .map_err(err)?;
+            if labelled {
+                a.legend(move |(x, y)| Rectangle::new([(x + 4, y - 6), (x + 18, y + 6)], st));
+            }
+            a
+        }
+        Style::Text(labels, size) => {
+            let f = font(w(*size));
+            chart
+                .draw_series(s.points.iter().zip(labels).map(|(&p, l)| Text::new(l.clone(), p, f.clone())))
+                .map_err(err)?
+        }
+    };
+    if let Some(l) = &s.label {
+        anno.label(l.clone());
     }
     Ok(())
 }
@@ -384,6 +444,49 @@ fn draw_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -
         draw_chart(area, chart, scale)?;
     }
     root.present().map_err(|e| e.to_string())
+}
+
+fn draw_stacked<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[(Chart, u32)], scale: f64) -> std::result::Result<Vec<PlotArea>, String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut placed = Vec::new();
+    let mut rest = root;
+    for (i, (chart, height)) in panels.iter().enumerate() {
+        if i + 1 == panels.len() {
+            placed.push(draw_chart(&rest, chart, scale)?);
+            break;
+        }
+        let (top, bottom) = rest.split_vertically(*height);
+        placed.push(draw_chart(&top, chart, scale)?);
+        rest = bottom;
+    }
+    rest.present().map_err(|e| e.to_string())?;
+    Ok(placed)
+}
+
+/// Draws `panels`, each `(chart, height in px)`, stacked top to bottom in
+/// one figure `width` px wide, fonts and margins times `scale`, to `path`:
+/// a PNG for `.png`, an SVG for `.svg` (either case). Returns where each
+/// panel's plotting area landed.
+///
+/// Errors: [`Error::Plot`] naming `path` for any other extension, for no
+/// panel, or when drawing fails; [`Error::Io`] when the SVG cannot be written.
+pub fn save_stacked(path: &Path, width: u32, scale: f64, panels: &[(Chart, u32)]) -> Result<Vec<PlotArea>> {
+    let plot_err = |message: String| Error::Plot { path: path.to_path_buf(), message };
+    if panels.is_empty() {
+        return Err(plot_err("a figure needs at least one panel".into()));
+    }
+    register_font()?;
+    let height: u32 = panels.iter().map(|p| p.1).sum();
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("png") => draw_stacked(BitMapBackend::new(path, (width, height)).into_drawing_area(), panels, scale).map_err(plot_err),
+        Some("svg") => {
+            let mut text = String::new();
+            let placed = draw_stacked(SVGBackend::with_string(&mut text, (width, height)).into_drawing_area(), panels, scale).map_err(plot_err)?;
+            crate::report::write_file(path, text.as_bytes())?;
+            Ok(placed)
+        }
+        _ => Err(plot_err("unknown image type: the file name must end in .png or .svg".into())),
+    }
 }
 
 /// Draws `fig` to `dir/<stem>.png` and `dir/<stem>.svg`; returns both paths.
