@@ -10,7 +10,7 @@ use beaconloc::Beacon;
 use beaconloc_adv::{Format, Frame};
 use beaconloc_ble::{Advertisement, BeaconFilter, ScanConfig, ScanEvent, ScanMode};
 
-use crate::config::UsageError;
+use crate::cmd::common::usage;
 
 /// Scanner flags shared by `scan`, `record` and `run --live`.
 #[derive(Debug, Args, Clone)]
@@ -39,10 +39,6 @@ pub struct ScanOpts {
     /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long)]
     pub duration: Option<f64>,
-}
-
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
 }
 
 fn parse_int(flag: &str, s: &str) -> Result<u64> {

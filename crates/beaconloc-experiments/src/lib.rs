@@ -33,6 +33,7 @@ pub mod kidnap_trials;
 pub mod kidnapped;
 pub mod localization;
 pub mod plot;
+pub mod public_recordings;
 pub mod recovery;
 pub mod report;
 pub mod setup;

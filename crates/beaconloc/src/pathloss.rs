@@ -31,6 +31,11 @@ pub struct PathLossModel {
 }
 
 impl PathLossModel {
+    /// The model for a beacon without one (no beacons.csv model and no
+    /// calibration): -59 dBm at 1 m, free-space exponent 2. The default of
+    /// `beaconloc locate`, the ROS node and `beaconloc mcl --ble`.
+    pub const DEFAULT: PathLossModel = PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 };
+
     /// A validated model.
     pub fn new(rssi_at_1m_dbm: f64, exponent: f64) -> Result<Self> {
         finite("rssi_at_1m", rssi_at_1m_dbm)?;

@@ -1,5 +1,7 @@
-//! `beaconloc calibrate --from-truth`: path-loss models and receiver
-//! offsets fitted to readings taken at known positions.
+//! `beaconloc calibrate`: path-loss models fitted to calibration.csv
+//! (least squares, two-point, polynomials), or with `--from-truth` to
+//! readings taken at known positions (with receiver offsets), written into
+//! an updated beacons.csv.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -10,10 +12,36 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use beaconloc::calibration::from_truth::{fit_from_truth, readings_from_truth, FromTruthConfig, RobustLoss, TruthReading};
+use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, samples_by_beacon, FitMethod, PathLossFit};
 use beaconloc::{Beacon, Point2};
 use beaconloc_io::import::uji;
 
-use crate::config::{CalibrateArgs, UsageError};
+use super::common::{self, choice, usage};
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Scenario folder with beacons.csv and calibration.csv (with
+    /// --from-truth: rssi.csv and truth.csv, or an imported survey).
+    pub scenario: PathBuf,
+    /// Fit used for the written models: ls (least squares with outlier
+    /// rejection), two-point (thesis eq. 2.8).
+    #[arg(long, default_value = "ls")]
+    pub fit: FitMethod,
+    /// Outlier rejection threshold, in robust standard deviations.
+    #[arg(long, default_value_t = 3.0)]
+    pub outlier_k: f64,
+    /// Where to write the updated beacons.csv (default: SCENARIO/beacons.calibrated.csv).
+    #[arg(long, conflicts_with = "in_place")]
+    pub out: Option<PathBuf>,
+    /// Overwrite SCENARIO/beacons.csv.
+    #[arg(long)]
+    pub in_place: bool,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub truth: FromTruthArgs,
+}
 
 /// The `--from-truth` flags of `beaconloc calibrate`.
 #[derive(Debug, Args, Clone)]
@@ -29,21 +57,124 @@ pub struct FromTruthArgs {
     #[arg(long = "with", value_name = "DIR", requires = "from_truth")]
     pub with: Vec<PathBuf>,
     /// Robust loss: huber (k = 1.345), cauchy (c = 2.385) or ls (plain least squares).
-    #[arg(long, default_value = "huber", requires = "from_truth")]
-    pub loss: String,
+    #[arg(long, value_parser = choice::<RobustLoss>(), default_value_t = FromTruthConfig::default().loss, requires = "from_truth")]
+    pub loss: RobustLoss,
     /// Receiver height, m (beacon z in beacons.csv makes distances 3-D).
     #[arg(long, requires = "from_truth")]
     pub receiver_z: Option<f64>,
     /// Std of the prior pulling each beacon's rssi_at_1m to the pooled fit, dB (inf: none).
-    #[arg(long, default_value_t = 10.0, requires = "from_truth")]
+    #[arg(long, default_value_t = FromTruthConfig::default().prior_sigma_rssi_at_1m_db, requires = "from_truth")]
     pub prior_sigma_rssi: f64,
     /// Std of the prior pulling each beacon's exponent to the pooled fit (inf: none).
-    #[arg(long, default_value_t = 1.0, requires = "from_truth")]
+    #[arg(long, default_value_t = FromTruthConfig::default().prior_sigma_exponent, requires = "from_truth")]
     pub prior_sigma_exponent: f64,
 }
 
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
+fn fit_label(f: &PathLossFit) -> String {
+    if f.conditioning.ok {
+        "ok".into()
+    } else {
+        format!("ILL-CONDITIONED: {}", f.conditioning.reasons.join("; "))
+    }
+}
+
+/// Runs `beaconloc calibrate`.
+pub fn run(a: CalibrateArgs) -> Result<()> {
+    // The written models come from one of the two fits that give a
+    // path-loss model; the polynomials are only reported.
+    let fit_name = match a.fit {
+        FitMethod::LeastSquares => "ls",
+        FitMethod::TwoPoint => "two-point",
+        FitMethod::Polynomial { .. } => return Err(usage(format!("--fit `{}` (valid: ls, two-point)", a.fit))),
+    };
+    if !(a.outlier_k.is_finite() && a.outlier_k > 0.0) {
+        return Err(usage(format!("--outlier-k {} must be > 0", a.outlier_k)));
+    }
+    if a.truth.from_truth {
+        return from_truth(&a);
+    }
+    from_calibration_csv(&a, fit_name)
+}
+
+/// The fits to calibration.csv, per beacon and pooled; `fit_name` chooses
+/// the one written.
+fn from_calibration_csv(a: &CalibrateArgs, fit_name: &str) -> Result<()> {
+    let s = common::load(&a.scenario)?;
+    if s.calibration.is_empty() {
+        bail!("{}: calibration.csv is missing or empty; calibration needs it", a.scenario.display());
+    }
+    let mut beacons = s.beacons.clone();
+    let mut json = Vec::new();
+    // The table is printed after beacons.csv is written, so a reader that
+    // closes the pipe early (`| head`) cannot stop the file from being written.
+    let mut out = String::new();
+    let per_beacon = samples_by_beacon(&s.calibration, s.beacons.len())?;
+    let pooled: Vec<(f64, f64)> = per_beacon.iter().flatten().copied().collect();
+    // (label, samples, beacon index; None for the pooled fit)
+    type Row = (String, Vec<(f64, f64)>, Option<usize>);
+    let mut rows: Vec<Row> = s
+        .beacons
+        .iter()
+        .zip(per_beacon)
+        .enumerate()
+        .map(|(i, (b, samples))| (b.id.to_string(), samples, Some(i)))
+        .collect();
+    rows.push(("(pooled)".into(), pooled, None));
+    if !a.json {
+        writeln!(out, "{:<20} {:>5} {:<10} {:>10} {:>7} {:>9}  conditioning", "beacon", "n", "fit", "rssi@1m", "n_exp", "sigma_dB")?;
+    }
+    for (name, samples, idx) in rows {
+        if samples.is_empty() {
+            writeln!(out, "{name:<20} no calibration samples")?;
+            continue;
+        }
+        let ls = fit_least_squares(&samples, a.outlier_k);
+        let tp = fit_two_point(&samples);
+        let polys: Vec<_> = [2usize, 3].iter().map(|&o| (o, fit_polynomial(&samples, o))).collect();
+        for (fname, fit) in [("ls", &ls), ("two-point", &tp)] {
+            match fit {
+                Ok(f) => {
+                    if a.json {
+                        json.push(serde_json::json!({"beacon": name, "fit": fname, "rssi_at_1m": f.model.rssi_at_1m_dbm,
+                            "path_loss_exponent": f.model.exponent, "residual_sigma_db": f.residual_sigma_db,
+                            "used": f.n_used, "rejected": f.n_rejected, "ok": f.conditioning.ok, "reasons": f.conditioning.reasons}));
+                    } else {
+                        writeln!(out, "{:<20} {:>5} {:<10} {:>10.2} {:>7.3} {:>9.2}  {}", name, f.n_used, fname,
+                            f.model.rssi_at_1m_dbm, f.model.exponent, f.residual_sigma_db, fit_label(f))?;
+                    }
+                }
+                Err(e) => writeln!(out, "{name:<20} {fname}: no fit: {e}")?,
+            }
+        }
+        for (o, p) in &polys {
+            match p {
+                Ok(p) if !a.json => writeln!(out, "{:<20} {:>5} {:<10} {:>10} {:>7} {:>9.2}  coefficients {:?}", name, samples.len(),
+                    format!("poly{o}"), "", "", p.residual_sigma_db, p.coeffs.iter().map(|c| (c * 1e4).round() / 1e4).collect::<Vec<_>>())?,
+                Ok(p) => json.push(serde_json::json!({"beacon": name, "fit": format!("poly{o}"), "coefficients": p.coeffs, "residual_sigma_db": p.residual_sigma_db})),
+                Err(e) => writeln!(out, "{name:<20} poly{o}: no fit: {e}")?,
+            }
+        }
+        if let Some(i) = idx {
+            let chosen = if a.fit == FitMethod::TwoPoint { &tp } else { &ls };
+            match chosen {
+                Ok(f) if f.conditioning.ok => beacons[i].model = Some(f.model),
+                Ok(f) => eprintln!("beacon {name}: {fit_name} fit not written ({}); keeping its previous model", fit_label(f)),
+                Err(e) => eprintln!("beacon {name}: no fit ({e}); keeping its previous model"),
+            }
+        }
+    }
+    if a.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&json)?)?;
+    }
+    let dest: PathBuf = if a.in_place {
+        a.scenario.join("beacons.csv")
+    } else {
+        a.out.clone().unwrap_or_else(|| a.scenario.join("beacons.calibrated.csv"))
+    };
+    beaconloc_io::write_beacons(&dest, &beacons).with_context(|| format!("writing {}", dest.display()))?;
+    eprintln!("wrote {}", dest.display());
+    std::io::stdout().lock().write_all(out.as_bytes())?;
+    Ok(())
 }
 
 /// Readings of one folder: a survey (scans.csv) or RSSI + truth.
@@ -90,19 +221,13 @@ fn readings_of(dir: &Path, beacons: &[Beacon], receivers: &mut Vec<String>, z: O
     Ok((own, note))
 }
 
-/// Runs `beaconloc calibrate SCENARIO --from-truth ...`.
-pub fn run(a: &CalibrateArgs) -> Result<()> {
+/// `beaconloc calibrate SCENARIO --from-truth ...`.
+fn from_truth(a: &CalibrateArgs) -> Result<()> {
     let t = &a.truth;
-    let loss = match t.loss.as_str() {
-        "huber" => RobustLoss::Huber { k: 1.345 },
-        "cauchy" => RobustLoss::Cauchy { c: 2.385 },
-        "ls" => RobustLoss::Squared,
-        other => return Err(usage(format!("--loss `{other}` (valid: huber, cauchy, ls)"))),
-    };
-    let cfg = FromTruthConfig { loss, prior_sigma_rssi_at_1m_db: t.prior_sigma_rssi, prior_sigma_exponent: t.prior_sigma_exponent, ..FromTruthConfig::default() };
+    let cfg = FromTruthConfig { loss: t.loss, prior_sigma_rssi_at_1m_db: t.prior_sigma_rssi, prior_sigma_exponent: t.prior_sigma_exponent, ..FromTruthConfig::default() };
     cfg.validate().map_err(|e| usage(format!("--from-truth settings: {e}")))?;
     if t.receiver_z.is_some_and(|z| !z.is_finite()) {
-        return Err(usage("--receiver-z must be finite".into()));
+        return Err(usage("--receiver-z must be finite"));
     }
     let beacons = beaconloc_io::read_beacons(&a.scenario)?;
     let mut receivers: Vec<String> = Vec::new();

@@ -6,14 +6,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use clap::builder::PossibleValuesParser;
 use clap::Args;
-
-use crate::config::UsageError;
 
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// Experiment: rssi-variability (thesis 5.2), rssi-vs-distance (5.3),
     /// filters (5.4), localization (5.5), kidnapped (5.6), or all.
+    #[arg(value_parser = PossibleValuesParser::new(beaconloc_experiments::names()))]
     pub name: String,
     /// Report folder (created; files in it are overwritten).
     #[arg(long)]
@@ -28,14 +28,8 @@ pub struct ExperimentArgs {
     pub quick: bool,
 }
 
+/// Runs `beaconloc experiment`.
 pub fn run(a: ExperimentArgs) -> Result<()> {
-    if !beaconloc_experiments::names().contains(&a.name.as_str()) {
-        return Err(anyhow::Error::new(UsageError(format!(
-            "unknown experiment `{}` (valid: {})",
-            a.name,
-            beaconloc_experiments::names().join(", ")
-        ))));
-    }
     let started = Instant::now();
     let mut t = Instant::now();
     let scale = if a.quick { beaconloc_experiments::Scale::Quick } else { beaconloc_experiments::Scale::Full };
@@ -66,7 +60,7 @@ mod tests {
 
     #[test]
     fn experiments_run_the_pipeline_with_the_locate_defaults() {
-        let cli = crate::cmd::default_tuning().locate_config(FilterSpec::default()).unwrap();
+        let cli = crate::cmd::common::Tuning::default().locate_config(FilterSpec::default()).unwrap();
         let ours = beaconloc_experiments::setup::locate_config(FilterSpec::default(), 0).unwrap();
         assert_eq!(cli, ours);
     }

@@ -7,7 +7,7 @@ use clap::Args;
 
 use beaconloc_io::import::{danis, uji};
 
-use crate::config::UsageError;
+use super::common::{usage, Dataset};
 
 /// Arguments of `beaconloc import`.
 #[derive(Debug, Args)]
@@ -15,7 +15,7 @@ pub struct ImportArgs {
     /// Dataset format: uji-ble-2018 (UJI BLE RSS database: fingerprints of
     /// the library and office zones) or danis-tetam (Danis et al. tracks:
     /// 12 receivers, one moving beacon, camera truth).
-    pub format: String,
+    pub format: Dataset,
     /// The dataset's folder (e.g. ../shared/datasets/uji-ble-2018).
     pub src: PathBuf,
     /// Output folder: one scenario folder per zone (OUT/lib, OUT/geo) or per
@@ -37,10 +37,6 @@ pub struct ImportArgs {
     pub force: bool,
 }
 
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
-}
-
 fn check_target(dir: &Path, force: bool) -> Result<()> {
     if !force && dir.join("beacons.csv").exists() {
         bail!("{} already holds a scenario (beacons.csv); pass --force to overwrite it", dir.display());
@@ -50,10 +46,9 @@ fn check_target(dir: &Path, force: bool) -> Result<()> {
 
 /// Runs `beaconloc import`.
 pub fn run(a: ImportArgs) -> Result<()> {
-    match a.format.as_str() {
-        "uji-ble-2018" => import_uji(&a),
-        "danis-tetam" => import_danis(&a),
-        other => Err(usage(format!("import format `{other}` (valid: uji-ble-2018, danis-tetam)"))),
+    match a.format {
+        Dataset::UjiBle2018 => import_uji(&a),
+        Dataset::DanisTetam => import_danis(&a),
     }
 }
 

@@ -14,17 +14,18 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use beaconloc::amcl::{
-    AmclConfig, BeamModel, BeamModelConfig, FusedConfig, FusedLocalizer, FusionMode, LaserModel, LikelihoodField,
-    LikelihoodFieldConfig,
+    AmclConfig, BeamModel, BeamModelConfig, FusedConfig, FusedLocalizer, FusionMode, LaserModel, LaserModelKind,
+    LikelihoodField, LikelihoodFieldConfig,
 };
 use beaconloc::grid::OccupancyGrid;
 use beaconloc::laser::LaserScan;
 use beaconloc::locate::{Calibrate, LocateConfig, LocateObserver};
+use beaconloc::pf::motion::BOOK_ALPHA;
 use beaconloc::pf::BookOdometry;
 use beaconloc::{OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};
 use beaconloc_io::format_f64;
 
-use crate::config::UsageError;
+use super::common::{self, choice, usage, Alpha};
 use crate::progress::Bar;
 
 /// nav2_amcl's `initial_cov_xx`/`yy` default (0.25 m^2) as a std, m.
@@ -56,9 +57,9 @@ pub struct MclArgs {
     /// Occupancy grid (ROS map_server YAML) [default: SCENARIO/map.yaml].
     #[arg(long, value_name = "MAP.yaml")]
     pub map: Option<PathBuf>,
-    /// Laser model: likelihood-field or beam (nav2_amcl `laser_model_type`).
-    #[arg(long, default_value = "likelihood-field")]
-    pub laser_model: String,
+    /// Laser model (nav2_amcl `laser_model_type`).
+    #[arg(long, value_parser = choice::<LaserModelKind>(), default_value_t = LaserModelKind::LikelihoodField)]
+    pub laser_model: LaserModelKind,
     /// Augmented MCL (alpha_slow 0.001, alpha_fast 0.1): inject random
     /// particles over free space (with --ble: from the BLE posterior) when
     /// the laser likelihood drops. Off by default, as in nav2_amcl; on with --ble.
@@ -114,8 +115,8 @@ pub struct MclArgs {
     #[arg(long)]
     pub laser_max_range: Option<f64>,
     /// Odometry noise alpha1..alpha4 of the `diff` motion model (nav2 alpha1..alpha4).
-    #[arg(long, value_name = "A1,A2,A3,A4", default_value = "0.2,0.2,0.2,0.2")]
-    pub odom_alpha: String,
+    #[arg(long, value_name = "A1,A2,A3,A4", default_value_t = Alpha(BOOK_ALPHA))]
+    pub odom_alpha: Alpha,
     /// With --ble: use the walls of SCENARIO/scenario.yaml in the RSSI
     /// likelihood (as `beaconloc locate --walls`).
     #[arg(long, requires = "ble")]
@@ -143,16 +144,9 @@ pub struct MclArgs {
     pub events: Option<PathBuf>,
 }
 
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
-}
-
+/// The finite numbers of a comma-separated flag value.
 fn numbers(flag: &str, s: &str) -> Result<Vec<f64>> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|e| usage(format!("--{flag} `{s}`: {e}")))?;
+    let v = common::numbers(flag, s)?;
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
         return Err(usage(format!("--{flag} `{s}`: {x} is not finite")));
     }
@@ -223,23 +217,9 @@ fn fused_config(a: &MclArgs) -> Result<FusedConfig> {
     Ok(cfg)
 }
 
-#[derive(Debug, Clone, Copy)]
-enum LaserChoice {
-    LikelihoodField,
-    Beam,
-}
-
-fn laser_choice(s: &str) -> Result<LaserChoice> {
-    match s {
-        "likelihood-field" => Ok(LaserChoice::LikelihoodField),
-        "beam" => Ok(LaserChoice::Beam),
-        other => Err(usage(format!("--laser-model `{other}` (valid: likelihood-field, beam)"))),
-    }
-}
-
-fn laser_model(a: &MclArgs, choice: LaserChoice, grid: &Arc<OccupancyGrid>, max_range_m: f64) -> Result<Box<dyn LaserModel>> {
-    Ok(match choice {
-        LaserChoice::LikelihoodField => {
+fn laser_model(a: &MclArgs, grid: &Arc<OccupancyGrid>, max_range_m: f64) -> Result<Box<dyn LaserModel>> {
+    Ok(match a.laser_model {
+        LaserModelKind::LikelihoodField => {
             let cfg = LikelihoodFieldConfig {
                 z_hit: a.z_hit,
                 z_rand: a.z_rand,
@@ -251,7 +231,7 @@ fn laser_model(a: &MclArgs, choice: LaserChoice, grid: &Arc<OccupancyGrid>, max_
             cfg.validate().map_err(|e| usage(format!("laser model: {e}")))?;
             Box::new(LikelihoodField::new(grid, cfg)?)
         }
-        LaserChoice::Beam => {
+        LaserModelKind::Beam => {
             let cfg = BeamModelConfig {
                 z_hit: a.z_hit,
                 z_rand: a.z_rand,
@@ -287,7 +267,7 @@ fn ble_config(a: &MclArgs, grid: &Arc<OccupancyGrid>, start: Option<(Pose2, f64,
     c.pf.core.n_particles = a.ble_particles;
     c.pf.initial_pose = start;
     if a.walls {
-        c.pf.walls = Some(Arc::new(crate::cmd::walls_of(&a.scenario)?));
+        c.pf.walls = Some(Arc::new(common::walls_of(&a.scenario)?));
     }
     c.validate().map_err(|e| usage(format!("BLE settings: {e}")))?;
     Ok(c)
@@ -344,22 +324,19 @@ fn write_events(path: &Path, rows: &[UpdateRow]) -> Result<()> {
     Ok(())
 }
 
+/// Runs `beaconloc mcl`.
 pub fn run(a: MclArgs) -> Result<()> {
     // Settings first: a typo in a flag should not wait for a large folder to load.
     let cfg0 = fused_config(&a)?;
-    let choice = laser_choice(&a.laser_model)?;
     let initial = a.initial_pose.as_deref().map(parse_initial_pose).transpose()?;
-    let alphas: [f64; 4] = numbers("odom-alpha", &a.odom_alpha)?
-        .try_into()
-        .map_err(|_| usage(format!("--odom-alpha `{}`: expected 4 comma-separated numbers", a.odom_alpha)))?;
-    let motion = BookOdometry::new(alphas).map_err(|e| usage(format!("--odom-alpha: {e}")))?;
+    let motion = BookOdometry::new(a.odom_alpha.0).map_err(|e| usage(format!("--odom-alpha: {e}")))?;
     if let Some(r) = a.laser_max_range {
         if !(r.is_finite() && r > 0.0) {
             return Err(usage(format!("--laser-max-range {r} must be finite and > 0")));
         }
     }
 
-    let s = crate::cmd::load(&a.scenario)?;
+    let s = common::load(&a.scenario)?;
     let scans_path = a.scenario.join("scans.csv");
     if s.scans.is_empty() {
         if scans_path.exists() {
@@ -375,7 +352,7 @@ pub fn run(a: MclArgs) -> Result<()> {
     if !max_range_m.is_finite() {
         bail!("{}: no scan has a finite, positive range_max; pass --laser-max-range", scans_path.display());
     }
-    let laser = laser_model(&a, choice, &grid, max_range_m)?;
+    let laser = laser_model(&a, &grid, max_range_m)?;
 
     let (start, why) = start_pose(&a, &s, initial);
     eprintln!("start: {why}");
@@ -383,8 +360,7 @@ pub fn run(a: MclArgs) -> Result<()> {
     cfg.validate().map_err(|e| usage(format!("--initial-pose: {e}")))?;
     let (ble, models): (LocateConfig, Vec<PathLossModel>) = if a.ble {
         let c = ble_config(&a, &grid, start)?;
-        let default = PathLossModel::new(-59.0, 2.0)?;
-        (c, crate::cmd::models_for(&s, (Calibrate::PerBeacon, default, false)))
+        (c, common::models_for(&s, (Calibrate::PerBeacon, PathLossModel::DEFAULT, false)))
     } else {
         (LocateConfig::default(), Vec::new())
     };

@@ -60,6 +60,7 @@ fn csv_field(s: &str) -> String {
     }
 }
 
+/// Runs `beaconloc record`.
 pub fn run(a: RecordArgs) -> Result<()> {
     let cfg = a.scan.config(true)?;
     std::fs::create_dir_all(&a.dir).with_context(|| format!("creating {}", a.dir.display()))?;

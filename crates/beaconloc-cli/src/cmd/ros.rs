@@ -11,11 +11,12 @@ use clap::Args;
 
 use beaconloc::Scenario;
 use beaconloc_ros::core::NodeCore;
+use beaconloc_ros::dds::{DdsAmcl, DdsInput, DdsNode};
+use beaconloc_ros::foxglove::FoxgloveSink;
 use beaconloc_ros::node::{McapSink, Node, Sink, TopicNames};
-use beaconloc_ros::params::NodeParams;
+use beaconloc_ros::params::{NodeParams, Settings};
 
-use crate::cmd_convert::BagArgs;
-use crate::config::UsageError;
+use super::common::{self, usage, BagArgs};
 
 /// `beaconloc ros`.
 #[derive(Debug, Args)]
@@ -57,10 +58,6 @@ pub struct RosArgs {
     pub bag: BagArgs,
 }
 
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
-}
-
 fn beacons_scenario(path: &std::path::Path) -> Result<Scenario> {
     if path.is_dir() {
         let (s, _) = beaconloc_io::read_scenario(path).with_context(|| format!("reading {}", path.display()))?;
@@ -71,7 +68,8 @@ fn beacons_scenario(path: &std::path::Path) -> Result<Scenario> {
     }
 }
 
-pub fn run(a: RosArgs) -> Result<()> {
+/// The flags checked and the parameter file read into validated settings.
+fn settings(a: &RosArgs) -> Result<Settings> {
     if !(a.speed.is_finite() && a.speed >= 0.0) {
         return Err(usage(format!("--speed {}: must be 0 (as fast as possible) or positive", a.speed)));
     }
@@ -88,13 +86,16 @@ pub fn run(a: RosArgs) -> Result<()> {
     };
     params.supervise |= a.supervise;
     if params.supervise && a.no_dds {
-        return Err(usage("--supervise (or the `supervise` parameter) needs DDS for amcl_pose: drop --no-dds".into()));
+        return Err(usage("--supervise (or the `supervise` parameter) needs DDS for amcl_pose: drop --no-dds"));
     }
-    let settings = params.validate().map_err(|e| usage(e.to_string()))?;
+    params.validate().map_err(|e| usage(e.to_string()))
+}
 
-    // Beacons: --beacons, the parameter, or the replayed data.
+/// The replayed data (with --replay) and the beacons the node localizes
+/// against: --beacons, the `beacons_file` parameter, or the replayed data's.
+fn inputs(a: &RosArgs, settings: &Settings) -> Result<(Option<Scenario>, Scenario)> {
     let replay: Option<Scenario> = match &a.replay {
-        Some(p) => Some(match crate::cmd_convert::load_if_bag(p, &a.bag)? {
+        Some(p) => Some(match common::load_if_bag(p, &a.bag)? {
             Some(s) => s,
             None => beaconloc_io::read_scenario(p).with_context(|| format!("reading scenario {}", p.display()))?.0,
         }),
@@ -113,9 +114,13 @@ pub fn run(a: RosArgs) -> Result<()> {
         }
         base.beacons = r.beacons.clone();
     }
-    let with_odometry = settings.params.use_odometry && replay.as_ref().is_none_or(|s| !s.odom.is_empty());
-    let topics = TopicNames::new(&settings);
-    let mut core = NodeCore::new(settings.clone(), &base, with_odometry).context("starting the localizer")?;
+    Ok((replay, base))
+}
+
+/// The localizer, with the map to publish on /map when there is one.
+fn node_core(a: &RosArgs, settings: &Settings, base: &Scenario, replay: Option<&Scenario>) -> Result<NodeCore> {
+    let with_odometry = settings.params.use_odometry && replay.is_none_or(|s| !s.odom.is_empty());
+    let mut core = NodeCore::new(settings.clone(), base, with_odometry).context("starting the localizer")?;
     let map_yaml = match (&settings.params.map_file, &a.replay) {
         (f, _) if !f.is_empty() => Some(PathBuf::from(f)),
         (_, Some(dir)) if dir.join("map.yaml").exists() => Some(dir.join("map.yaml")),
@@ -125,31 +130,76 @@ pub fn run(a: RosArgs) -> Result<()> {
         core.set_map(beaconloc_ros::map::load_map(&y, &settings.params.map_frame).with_context(|| format!("reading map {}", y.display()))?);
         eprintln!("map: {} on /map", y.display());
     }
+    Ok(core)
+}
 
-    let mut dds = None;
-    let mut input = None;
-    if !a.no_dds {
-        let (node, inp) = beaconloc_ros::dds::DdsNode::new(&settings, &topics, replay.is_none()).context("joining DDS")?;
-        dds = Some(node);
-        input = inp;
+/// Where the node's messages go (and its live input comes from).
+struct Transports {
+    dds: Option<DdsNode>,
+    input: Option<DdsInput>,
+    amcl: Option<DdsAmcl>,
+    mcap: Option<McapSink>,
+    fox: Option<FoxgloveSink>,
+}
+
+impl Transports {
+    fn open(a: &RosArgs, settings: &Settings, topics: &TopicNames, live: bool) -> Result<Transports> {
+        let mut dds = None;
+        let mut input = None;
+        if !a.no_dds {
+            let (node, inp) = DdsNode::new(settings, topics, live).context("joining DDS")?;
+            dds = Some(node);
+            input = inp;
+        }
+        let amcl = match (dds.as_mut(), &settings.supervisor) {
+            (Some(d), Some(_)) => Some(d.subscribe_amcl(topics).context("subscribing amcl_pose")?),
+            _ => None,
+        };
+        let mcap = match &a.record {
+            Some(p) => Some(McapSink::create(p).with_context(|| format!("creating {}", p.display()))?),
+            None => None,
+        };
+        let fox = match &a.foxglove {
+            Some(addr) => Some(FoxgloveSink::start(addr)?),
+            None => None,
+        };
+        Ok(Transports { dds, input, amcl, mcap, fox })
     }
-    let mut amcl = match (dds.as_mut(), &settings.supervisor) {
-        (Some(d), Some(_)) => Some(d.subscribe_amcl(&topics).context("subscribing amcl_pose")?),
-        _ => None,
-    };
-    let mut mcap = match &a.record {
-        Some(p) => Some(McapSink::create(p).with_context(|| format!("creating {}", p.display()))?),
-        None => None,
-    };
-    let mut fox = match &a.foxglove {
-        Some(addr) => Some(beaconloc_ros::foxglove::FoxgloveSink::start(addr)?),
-        None => None,
-    };
+
+    /// Every transport the node publishes to.
+    fn sinks(&mut self) -> Vec<&mut dyn Sink> {
+        let mut sinks: Vec<&mut dyn Sink> = Vec::new();
+        if let Some(d) = self.dds.as_mut() {
+            sinks.push(d);
+        }
+        if let Some(m) = self.mcap.as_mut() {
+            sinks.push(m);
+        }
+        if let Some(f) = self.fox.as_mut() {
+            sinks.push(f);
+        }
+        sinks
+    }
+
+    /// Writes the bag's index and stops the Foxglove server.
+    fn close(self) -> Result<()> {
+        if let Some(m) = self.mcap {
+            m.finish()?;
+        }
+        if let Some(f) = self.fox {
+            f.stop();
+        }
+        Ok(())
+    }
+}
+
+/// What the node will do, to stderr.
+fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transports, live: bool) {
     eprintln!("node {} ({}, filter {}), publishing {}, {}, {}, /tf, /tf_static", settings.namespace, core.locator().name(), settings.config.filter, topics.pose, topics.distances, topics.markers);
-    if replay.is_none() {
+    if live {
         eprintln!("subscribed: {} (beaconloc_msgs/LocationTag), {} (nav_msgs/Odometry)", topics.location_tag, topics.odom);
     }
-    if let Some(f) = &fox {
+    if let Some(f) = &t.fox {
         eprintln!("foxglove: ws://127.0.0.1:{}", f.port());
     }
     if let Some(c) = &settings.supervisor {
@@ -158,30 +208,32 @@ pub fn run(a: RosArgs) -> Result<()> {
             topics.amcl_pose, c.gate, c.hold_s, c.cooldown_s, topics.initialpose
         );
     }
+}
+
+/// Runs `beaconloc ros`.
+pub fn run(a: RosArgs) -> Result<()> {
+    let settings = settings(&a)?;
+    let (replay, base) = inputs(&a, &settings)?;
+    let topics = TopicNames::new(&settings);
+    let core = node_core(&a, &settings, &base, replay.as_ref())?;
+    let mut t = Transports::open(&a, &settings, &topics, replay.is_none())?;
+    banner(&settings, &core, &topics, &t, replay.is_none());
 
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
     }
-    if let (Some(d), Some(_)) = (&dds, &replay) {
+    if let (Some(d), Some(_)) = (&t.dds, &replay) {
         if a.wait_subscribers > 0.0 {
             let n = d.wait_for_pose_subscribers(Duration::from_secs_f64(a.wait_subscribers));
             eprintln!("{n} subscriber(s) of {}", topics.pose);
         }
     }
 
-    let mut sinks: Vec<&mut dyn Sink> = Vec::new();
-    if let Some(d) = dds.as_mut() {
-        sinks.push(d);
-    }
-    if let Some(m) = mcap.as_mut() {
-        sinks.push(m);
-    }
-    if let Some(f) = fox.as_mut() {
-        sinks.push(f);
-    }
-    let mut node = Node::new(core, sinks);
+    let mut input = t.input.take();
+    let mut amcl = t.amcl.take();
+    let mut node = Node::new(core, t.sinks());
     if let Some(src) = amcl.as_mut() {
         node = node.with_amcl_source(src);
     }
@@ -198,8 +250,14 @@ pub fn run(a: RosArgs) -> Result<()> {
             }
         }
         (None, Some(inp)) => node.live(inp, &stop, duration)?,
-        (None, None) => return Err(usage("live input needs DDS: drop --no-dds, or pass --replay".into())),
+        (None, None) => return Err(usage("live input needs DDS: drop --no-dds, or pass --replay")),
     }
+    summary(node);
+    t.close()
+}
+
+/// What the node received, did and sent, to stderr.
+fn summary(node: Node<'_>) {
     let st = node.core().stats().clone();
     let ls = node.core().locate_stats();
     if let Some(sup) = node.core().supervisor() {
@@ -235,11 +293,4 @@ pub fn run(a: RosArgs) -> Result<()> {
     for (topic, n) in &report.sent {
         eprintln!("  sent {n} on {topic}");
     }
-    if let Some(m) = mcap {
-        m.finish()?;
-    }
-    if let Some(f) = fox {
-        f.stop();
-    }
-    Ok(())
 }

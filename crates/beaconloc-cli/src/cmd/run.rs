@@ -16,7 +16,7 @@ use beaconloc::online::OnlineLocator;
 use beaconloc::{Beacon, OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 use beaconloc_ble::Scanner;
 
-use crate::config::{Tuning, UsageError};
+use super::common::{usage, FilterList, Tuning};
 use crate::live::{self, BeaconMap, Clock, ScanOpts};
 
 #[derive(Debug, Args)]
@@ -40,11 +40,11 @@ pub struct RunArgs {
     /// One method: trilat (= trilat-gn), trilat-linear, trilat-gn,
     /// trilat-lm, trilat-lbfgs, knnK / wknnK (replay with fingerprints), pf.
     #[arg(long, default_value = "pf")]
-    pub method: String,
+    pub method: Method,
     /// RSSI filter: recent, ma (= moving-average:5), maN, ab
     /// (= alpha-beta:0.35:0.02), alpha-beta:A:B, kalman, kalman:Q:R.
     #[arg(long, default_value = "ab")]
-    pub filter: String,
+    pub filter: FilterList,
     /// poses.csv to write, a row per estimate, flushed as it comes.
     #[arg(long, default_value = "poses.csv")]
     pub out: PathBuf,
@@ -68,10 +68,6 @@ pub struct RunArgs {
     pub scan: ScanOpts,
     #[command(flatten)]
     pub tuning: Tuning,
-}
-
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
 }
 
 /// What a source feeds the driver.
@@ -295,10 +291,13 @@ fn models(beacons: &[Beacon], tuning: &Tuning, s: Option<&Scenario>) -> Result<V
     Ok(resolved.into_iter().map(|(m, _)| m).collect())
 }
 
+/// Runs `beaconloc run`.
 pub fn run(a: RunArgs) -> Result<()> {
-    let method: Method = a.method.parse().map_err(|e: beaconloc::Error| usage(e.to_string()))?;
-    let filter = crate::config::filters(&a.filter)?;
-    let [filter] = filter[..] else { return Err(usage(format!("--filter `{}`: run takes one filter", a.filter))) };
+    let method = a.method;
+    let [filter] = a.filter.0[..] else {
+        let names: Vec<String> = a.filter.0.iter().map(|f| f.to_string()).collect();
+        return Err(usage(format!("--filter `{}`: run takes one filter", names.join(","))));
+    };
     let cfg = a.tuning.locate_config(filter)?;
     if !(a.time_scale.is_finite() && a.time_scale > 0.0) {
         return Err(usage(format!("--time-scale {} must be > 0", a.time_scale)));
@@ -328,11 +327,11 @@ pub fn run(a: RunArgs) -> Result<()> {
         summary(&loc, &sink, None);
         return Ok(());
     }
-    let path = a.beacons.as_ref().ok_or_else(|| usage("--live needs --beacons FILE (ids, positions, models)".into()))?;
+    let path = a.beacons.as_ref().ok_or_else(|| usage("--live needs --beacons FILE (ids, positions, models)"))?;
     let beacons = beaconloc_io::read_beacons(path).with_context(|| format!("reading {}", path.display()))?;
     let models = models(&beacons, &a.tuning, None)?;
     if matches!(method, Method::Knn { .. }) {
-        return Err(usage("--live: fingerprinting needs a survey; use trilat or pf".into()));
+        return Err(usage("--live: fingerprinting needs a survey; use trilat or pf"));
     }
     let mut loc = OnlineLocator::new(&beacons, &models, &[], method, &cfg, false).context("building the localizer")?;
     let scan_cfg = a.scan.config(false)?;
@@ -340,7 +339,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let mut sink = PoseSink::create(&a.out, a.force)?;
     let ids: Vec<String> = beacons.iter().map(|b| b.id.0.clone()).collect();
     if ids.iter().any(|i| i.contains([',', '"', '\n'])) && a.save_rssi.is_some() {
-        return Err(usage("--save-rssi: beacon ids with commas or quotes cannot be written plainly".into()));
+        return Err(usage("--save-rssi: beacon ids with commas or quotes cannot be written plainly"));
     }
     let mut save = match &a.save_rssi {
         Some(p) => {

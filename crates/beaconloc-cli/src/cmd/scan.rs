@@ -13,7 +13,7 @@ use beaconloc::{Beacon, PathLossModel};
 use beaconloc_adv::{Frame, ReferenceDistance};
 use beaconloc_ble::Scanner;
 
-use crate::config::UsageError;
+use super::common::usage;
 use crate::live::{self, BeaconMap, ScanOpts};
 
 #[derive(Debug, Args)]
@@ -25,12 +25,12 @@ pub struct ScanArgs {
     pub beacons: Option<PathBuf>,
     /// RSSI filter for the filtered column (as `locate --filter`, one).
     #[arg(long, default_value = "ab")]
-    pub filter: String,
+    pub filter: FilterSpec,
     /// Model for beacons without one (and frames without a reference RSSI): RSSI at 1 m, dBm.
-    #[arg(long, default_value_t = -59.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PathLossModel::DEFAULT.rssi_at_1m_dbm, allow_hyphen_values = true)]
     pub rssi_at_1m: f64,
     /// Path-loss exponent of that model.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = PathLossModel::DEFAULT.exponent)]
     pub exponent: f64,
     /// Redraw every this many seconds.
     #[arg(long, default_value_t = 1.0)]
@@ -93,12 +93,13 @@ fn table(rows: &BTreeMap<String, Row>, now: Instant) -> String {
     s
 }
 
+/// Runs `beaconloc scan`.
 pub fn run(a: ScanArgs) -> Result<()> {
     let cfg = a.scan.config(a.all)?;
-    let spec: FilterSpec = a.filter.parse().map_err(|e: beaconloc::Error| UsageError(e.to_string()))?;
-    let default = PathLossModel::new(a.rssi_at_1m, a.exponent).map_err(|e| UsageError(format!("--rssi-at-1m / --exponent: {e}")))?;
+    let spec = a.filter;
+    let default = PathLossModel::new(a.rssi_at_1m, a.exponent).map_err(|e| usage(format!("--rssi-at-1m / --exponent: {e}")))?;
     if !(a.interval.is_finite() && a.interval > 0.0) {
-        return Err(UsageError(format!("--interval {} must be > 0", a.interval)).into());
+        return Err(usage(format!("--interval {} must be > 0", a.interval)));
     }
     let beacons = match &a.beacons {
         Some(p) => beaconloc_io::read_beacons(p).with_context(|| format!("reading {}", p.display()))?,
@@ -133,7 +134,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
                             label,
                             format: adv.frame.map(|f| f.format().name().to_string()).unwrap_or_else(|| "-".into()),
                             raw_dbm: adv.rssi_dbm,
-                            filter: spec.build().map_err(|e| UsageError(e.to_string()))?,
+                            filter: spec.build().map_err(|e| usage(e.to_string()))?,
                             model: model_for(adv.frame.as_ref(), beacon, default),
                             recent: VecDeque::new(),
                             last: now,
@@ -174,7 +175,7 @@ mod tests {
 
     #[test]
     fn distance_model_prefers_beacons_csv_then_the_frame() {
-        let d = PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 };
+        let d = PathLossModel::DEFAULT;
         let ib = Frame::IBeacon(IBeacon { flags: None, uuid: [0; 16], major: 0, minor: 0, measured_power_dbm: -65 });
         assert_eq!(model_for(Some(&ib), None, d).rssi_at_1m_dbm, -65.0);
         let ed = Frame::EddystoneUid(EddystoneUid { flags: None, tx_power_0m_dbm: -20, namespace: [0; 10], instance: [0; 6], reserved: None });

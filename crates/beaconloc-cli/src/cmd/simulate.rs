@@ -9,7 +9,7 @@ use clap::Args;
 use beaconloc::sim::{self, SimConfig, SimTruth, PRESETS};
 use beaconloc::Scenario;
 
-use crate::config::UsageError;
+use super::common::usage;
 
 #[derive(Debug, Args)]
 #[command(after_help = presets_help())]
@@ -46,7 +46,7 @@ fn valid_names() -> String {
 /// The configuration of preset `name`; an unknown name is a usage error
 /// listing the valid ones.
 pub fn preset_config(name: &str) -> Result<SimConfig> {
-    sim::preset(name).map_err(|_| anyhow::Error::new(UsageError(format!("--preset `{name}` (valid: {})", valid_names()))))
+    sim::preset(name).map_err(|_| usage(format!("--preset `{name}` (valid: {})", valid_names())))
 }
 
 /// Simulates `cfg` with `seed`, with the thesis odometry model of
@@ -110,13 +110,14 @@ pub fn write(dir: &std::path::Path, s: &Scenario, cfg: &SimConfig, truth: &SimTr
     Ok(())
 }
 
-pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
+/// Runs `beaconloc simulate`.
+pub fn run(a: SimulateArgs) -> Result<()> {
     if a.list_presets {
         print!("{}", presets_help());
         return Ok(());
     }
     let Some(out) = a.out else {
-        return Err(anyhow::Error::new(UsageError("--out DIR is required".into())));
+        return Err(usage("--out DIR is required"));
     };
     let (cfg, name, preset, description) = match (&a.preset, &a.config) {
         (Some(p), None) => (preset_config(p)?, p.clone(), Some(p.clone()), None),
@@ -125,9 +126,9 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
             (file.config, file.name, file.preset, file.description)
         }
         (None, None) => {
-            return Err(anyhow::Error::new(UsageError(format!("give --preset NAME (valid: {}) or --config FILE", valid_names()))))
+            return Err(usage(format!("give --preset NAME (valid: {}) or --config FILE", valid_names())))
         }
-        (Some(_), Some(_)) => return Err(anyhow::Error::new(UsageError("--preset and --config exclude each other".into()))),
+        (Some(_), Some(_)) => return Err(usage("--preset and --config exclude each other")),
     };
     if out.join("beacons.csv").exists() {
         bail!("{} already holds a scenario (beacons.csv); choose another --out", out.display());

@@ -12,7 +12,7 @@ use beaconloc::supervisor::{HeadingSource, Reinit, Supervisor, SupervisorConfig}
 use beaconloc::PoseEstimate;
 use beaconloc_io::format_f64;
 
-use crate::config::UsageError;
+use super::common::{self, usage};
 
 /// `beaconloc supervise`.
 #[derive(Debug, Args)]
@@ -58,10 +58,6 @@ pub struct SuperviseArgs {
     pub truth: Option<PathBuf>,
 }
 
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
-}
-
 /// The rows of one method: `wanted`, or the only one in the file.
 fn one_method(path: &Path, rows: Vec<PoseEstimate>, wanted: Option<&str>, flag: &str) -> Result<(String, Vec<PoseEstimate>)> {
     let mut labels: Vec<&str> = Vec::new();
@@ -84,6 +80,7 @@ fn one_method(path: &Path, rows: Vec<PoseEstimate>, wanted: Option<&str>, flag: 
     Ok((label, rows))
 }
 
+/// Runs `beaconloc supervise`.
 pub fn run(a: SuperviseArgs) -> Result<()> {
     let config = SupervisorConfig {
         gate: a.gate,
@@ -98,7 +95,7 @@ pub fn run(a: SuperviseArgs) -> Result<()> {
     let mut sup = Supervisor::new(config).map_err(|e| usage(e.to_string()))?;
     let truth = match &a.truth {
         Some(dir) => {
-            let s = crate::cmd::load(dir)?;
+            let s = common::load(dir)?;
             if s.truth.is_empty() {
                 return Err(usage(format!("--truth {}: truth.csv is missing or empty", dir.display())));
             }

@@ -11,7 +11,7 @@ use beaconloc::locate::Method;
 use beaconloc_foxglove::replay::Speed;
 use beaconloc_foxglove::server::{LiveView, ReplayConfig, ServeOptions};
 
-use crate::config::{self, Tuning, UsageError};
+use super::common::{self, usage, FilterList, MethodList, Tuning};
 
 /// A client subscribes to its channels one message at a time; the replay
 /// starts once they have stopped coming for this long.
@@ -24,12 +24,12 @@ pub struct ViewArgs {
     /// Method (one): trilat (= trilat-gn), trilat-linear, trilat-gn,
     /// trilat-lm, trilat-lbfgs, knn (= knn3), knnK, wknn, wknnK, pf.
     #[arg(long, default_value = "pf")]
-    pub method: String,
+    pub method: MethodList,
     /// RSSI filter (one): recent, ma (= moving-average:5), maN,
     /// moving-average:N, ab (= alpha-beta:0.35:0.02), alpha-beta:A:B,
     /// kalman, kalman:Q:R.
     #[arg(long, default_value = "ab")]
-    pub filter: String,
+    pub filter: FilterList,
     /// Address of the Foxglove WebSocket server, IP:PORT (port 0: any free
     /// port, printed at start).
     #[arg(long, default_value = "127.0.0.1:8765")]
@@ -48,32 +48,30 @@ pub struct ViewArgs {
     pub tuning: Tuning,
 }
 
-fn usage(msg: String) -> anyhow::Error {
-    anyhow::Error::new(UsageError(msg))
-}
-
+/// Runs `beaconloc view`.
 pub fn run(a: ViewArgs) -> Result<()> {
-    let methods = config::methods(&a.method)?;
-    let [method]: [Method; 1] = methods
-        .try_into()
-        .map_err(|_| usage(format!("--method `{}`: view runs one method", a.method)))?;
+    let [method]: [Method; 1] = a.method.0.clone().try_into().map_err(|_| {
+        let labels: Vec<String> = a.method.0.iter().map(Method::label).collect();
+        usage(format!("--method `{}`: view runs one method", labels.join(",")))
+    })?;
     let mut configs = a.tuning.locate_configs(&a.filter)?;
     if configs.len() != 1 {
-        return Err(usage(format!("--filter `{}`: view runs one filter", a.filter)));
+        let names: Vec<String> = a.filter.0.iter().map(|f| f.to_string()).collect();
+        return Err(usage(format!("--filter `{}`: view runs one filter", names.join(","))));
     }
     let cfg = configs.remove(0);
     let speed: Speed = a.speed.parse().map_err(|e: beaconloc_foxglove::Error| usage(format!("--speed: {e}")))?;
     let addr: SocketAddr =
         a.addr.parse().map_err(|e| usage(format!("--addr `{}`: {e} (expected IP:PORT, e.g. 127.0.0.1:8765)", a.addr)))?;
     if a.backlog == 0 {
-        return Err(usage("--backlog must be at least 1".into()));
+        return Err(usage("--backlog must be at least 1"));
     }
     let choice = a.tuning.models()?;
-    let s = crate::cmd::load(&a.scenario)?;
+    let s = common::load(&a.scenario)?;
     if matches!(method, Method::Knn { .. }) && s.fingerprints.is_empty() {
         anyhow::bail!("{}: fingerprinting needs fingerprints.csv", a.scenario.display());
     }
-    let models = crate::cmd::models_for(&s, choice);
+    let models = common::models_for(&s, choice);
     // The SDK binds "host:port", so an IPv6 host goes in brackets.
     let host = if addr.is_ipv6() { format!("[{}]", addr.ip()) } else { addr.ip().to_string() };
     let opts = ServeOptions { host: host.clone(), port: addr.port(), backlog: a.backlog };
