@@ -10,18 +10,22 @@
 //!     filter: ab
 //! ```
 //!
-//! Every parameter is optional; the defaults are the thesis's choices and
-//! `beaconloc locate`'s defaults, so the node and the offline command give
-//! the same poses on the same data. An unknown parameter, a wrong type or a
-//! value out of range is an error naming the parameter.
+//! Every parameter is optional; the defaults are the core's
+//! ([`LocateConfig::default`], [`PathLossModel::DEFAULT`], the motion
+//! model's own noise), which are `beaconloc locate`'s defaults too, so the
+//! node and the offline command give the same poses on the same data. A
+//! choice (`calibrate`, `likelihood`, `motion`, `estimate`, `method`,
+//! `filter`) is parsed by the core's `FromStr`, as the command line does. An
+//! unknown parameter, a wrong type or a value out of range is an error
+//! naming the parameter.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
 use beaconloc::filter::FilterSpec;
-use beaconloc::locate::{Calibrate, LikelihoodChoice, LocateConfig, Method, MotionChoice};
-use beaconloc::pf::{EstimateKind, ResamplerKind};
+use beaconloc::locate::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, Method, MotionChoice, MotionKind};
+use beaconloc::pf::EstimateKind;
 use beaconloc::supervisor::SupervisorConfig;
 use beaconloc::PathLossModel;
 
@@ -123,8 +127,19 @@ pub struct NodeParams {
     pub supervisor_yaw_variance: f64,
 }
 
+/// The core's default likelihood: its name and outlier weight.
+fn default_likelihood() -> (LikelihoodKind, f64) {
+    match LocateConfig::default().pf.likelihood {
+        LikelihoodChoice::Rssi { outlier_weight, .. } => (LikelihoodKind::Rssi, outlier_weight),
+        LikelihoodChoice::Range { .. } => (LikelihoodKind::Range, 0.0),
+    }
+}
+
 impl Default for NodeParams {
+    /// The core's defaults (those of `beaconloc locate`), the ROS names
+    /// (`map`, `odom`, `base_link`, ...) and the supervisor's defaults.
     fn default() -> Self {
+        let d = LocateConfig::default();
         NodeParams {
             robot: String::new(),
             method: "pf".into(),
@@ -135,22 +150,22 @@ impl Default for NodeParams {
             beacon_frame_prefix: "beacon_".into(),
             beacons_file: String::new(),
             group_id: 0,
-            calibrate: "per-beacon".into(),
-            rssi_at_1m: -59.0,
-            path_loss_exponent: 2.0,
-            max_age_s: 2.0,
-            period_s: 1.0,
-            sigma_db: 4.0,
-            particles: 2000,
-            likelihood: "rssi".into(),
+            calibrate: Calibrate::PerBeacon.to_string(),
+            rssi_at_1m: PathLossModel::DEFAULT.rssi_at_1m_dbm,
+            path_loss_exponent: PathLossModel::DEFAULT.exponent,
+            max_age_s: d.max_age_s,
+            period_s: d.period_s,
+            sigma_db: d.sigma_db,
+            particles: d.pf.core.n_particles as i64,
+            likelihood: default_likelihood().0.to_string(),
             sigma_range_m: 1.0,
-            motion: "thesis".into(),
+            motion: d.pf.motion.kind().to_string(),
             alpha: Vec::new(),
-            update_min_d: 0.2,
-            update_min_a: 0.5,
-            update_max_interval_s: 1.0,
-            estimate: "mean".into(),
-            seed: 0,
+            update_min_d: d.pf.gate.min_trans_m,
+            update_min_a: d.pf.gate.min_rot_rad,
+            update_max_interval_s: d.pf.gate.max_interval_s,
+            estimate: d.pf.estimate.to_string(),
+            seed: d.pf.seed as i64,
             use_odometry: true,
             odom_topic: "odom".into(),
             tick_latency_s: 0.2,
@@ -323,12 +338,7 @@ impl NodeParams {
             g if (1..=u32::MAX as i64).contains(&g) => Some(g as u32),
             g => return Err(bad("group_id", g, "0 (every group) or a uint32 group id")),
         };
-        let calibrate = match self.calibrate.as_str() {
-            "per-beacon" => Calibrate::PerBeacon,
-            "pooled" => Calibrate::Pooled,
-            "none" => Calibrate::None,
-            other => return Err(bad("calibrate", other, "valid: per-beacon, pooled, none")),
-        };
+        let calibrate: Calibrate = self.calibrate.parse().map_err(|e: beaconloc::Error| bad("calibrate", &self.calibrate, e.to_string()))?;
         let default_model = PathLossModel::new(self.rssi_at_1m, self.path_loss_exponent)
             .map_err(|e| bad("rssi_at_1m / path_loss_exponent", format!("{} / {}", self.rssi_at_1m, self.path_loss_exponent), e.to_string()))?;
         let positive = |name: &'static str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(name, v, "must be a positive number")) };
@@ -349,36 +359,21 @@ impl NodeParams {
         if self.seed < 0 {
             return Err(bad("seed", self.seed, "a non-negative integer"));
         }
-        let alpha = |default: [f64; 4]| -> Result<[f64; 4]> {
-            match self.alpha.as_slice() {
-                [] => Ok(default),
-                [a, b, c, d] if [a, b, c, d].iter().all(|x| x.is_finite() && **x >= 0.0) => Ok([*a, *b, *c, *d]),
-                _ => Err(bad("alpha", format!("{:?}", self.alpha), "four non-negative numbers alpha1..alpha4, or empty")),
-            }
+        let kind: MotionKind = self.motion.parse().map_err(|e: beaconloc::Error| bad("motion", &self.motion, e.to_string()))?;
+        let alpha = match self.alpha.as_slice() {
+            [] => None,
+            [a, b, c, d] if [a, b, c, d].iter().all(|x| x.is_finite() && **x >= 0.0) => Some([*a, *b, *c, *d]),
+            _ => return Err(bad("alpha", format!("{:?}", self.alpha), "four non-negative numbers alpha1..alpha4, or empty")),
         };
-        let motion = match self.motion.as_str() {
-            "thesis" => MotionChoice::Thesis(alpha([0.01, 0.005, 0.01, 0.005])?),
-            "book" => MotionChoice::Book(alpha([0.2, 0.2, 0.2, 0.2])?),
-            other => return Err(bad("motion", other, "valid: thesis, book")),
+        let likelihood = match self.likelihood.parse().map_err(|e: beaconloc::Error| bad("likelihood", &self.likelihood, e.to_string()))? {
+            LikelihoodKind::Rssi => LikelihoodChoice::Rssi { sigma_db: self.sigma_db, outlier_weight: default_likelihood().1 },
+            LikelihoodKind::Range => LikelihoodChoice::Range { sigma_m: self.sigma_range_m, sigma_rel: 0.0 },
         };
-        let likelihood = match self.likelihood.as_str() {
-            "rssi" => LikelihoodChoice::Rssi { sigma_db: self.sigma_db, outlier_weight: 0.05 },
-            "range" => LikelihoodChoice::Range { sigma_m: self.sigma_range_m, sigma_rel: 0.0 },
-            other => return Err(bad("likelihood", other, "valid: rssi, range")),
-        };
-        let estimate = match self.estimate.as_str() {
-            "mean" => EstimateKind::WeightedMean,
-            "best" => EstimateKind::Best,
-            "near-best" => EstimateKind::MeanNearBest { radius_m: 1.0 },
-            other => return Err(bad("estimate", other, "valid: mean, best, near-best")),
-        };
-        // The rest as `beaconloc locate` sets it (config.rs, Tuning::locate_config).
+        let estimate: EstimateKind = self.estimate.parse().map_err(|e: beaconloc::Error| bad("estimate", &self.estimate, e.to_string()))?;
+        // The rest at the core's defaults, as `beaconloc locate` leaves it.
         let mut config = LocateConfig { filter, max_age_s: self.max_age_s, period_s: self.period_s, sigma_db: self.sigma_db, ..LocateConfig::default() };
-        config.knn.k = 3;
-        config.knn.missing_dbm = -100.0;
         config.pf.core.n_particles = self.particles as usize;
-        config.pf.core.resampler = ResamplerKind::Systematic;
-        config.pf.motion = motion;
+        config.pf.motion = MotionChoice::new(kind, alpha);
         config.pf.likelihood = likelihood;
         config.pf.gate.min_trans_m = self.update_min_d;
         config.pf.gate.min_rot_rad = self.update_min_a;
@@ -429,6 +424,32 @@ mod tests {
         assert_eq!(s.odom_topic, "/odom");
         assert_eq!(s.filter_topic(), "/beacon_localization/distances/ab");
         assert_eq!(s.config.pf.core.n_particles, 2000);
+        // The pipeline is the core's default one: what `beaconloc locate` runs without flags.
+        assert_eq!(s.config, LocateConfig::default());
+        assert_eq!((s.calibrate, s.default_model), (Calibrate::PerBeacon, PathLossModel::DEFAULT));
+    }
+
+    #[test]
+    fn choices_parse_through_the_core_and_errors_list_the_valid_names() {
+        let p = NodeParams::from_yaml(
+            "beacon_localization:\n  ros__parameters:\n    motion: book\n    estimate: near-best\n    likelihood: range\n    calibrate: pooled\n",
+        )
+        .unwrap();
+        let s = p.validate().unwrap();
+        assert_eq!(s.config.pf.motion, MotionChoice::Book(beaconloc::pf::motion::BOOK_ALPHA));
+        assert_eq!(s.config.pf.estimate, EstimateKind::MeanNearBest { radius_m: beaconloc::pf::estimate::NEAR_BEST_RADIUS_M });
+        assert_eq!(s.config.pf.likelihood, LikelihoodChoice::Range { sigma_m: 1.0, sigma_rel: 0.0 });
+        assert_eq!(s.calibrate, Calibrate::Pooled);
+        for (yaml, name, valid) in [
+            ("motion: fast", "motion", "thesis, book"),
+            ("estimate: median", "estimate", "mean, best, near-best"),
+            ("likelihood: gauss", "likelihood", "rssi, range"),
+            ("calibrate: all", "calibrate", "per-beacon, pooled, none"),
+        ] {
+            let p = NodeParams::from_yaml(&format!("beacon_localization:\n  ros__parameters:\n    {yaml}\n")).unwrap();
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.contains(&format!("parameter `{name}`")) && e.contains(valid), "{yaml}: {e}");
+        }
     }
 
     #[test]

@@ -68,14 +68,16 @@ impl FromStr for FilterList {
     }
 }
 
-/// The public recordings `import` reads and `bench-dataset` scores.
+/// The public recordings `import` reads and `bench-dataset` scores. (The
+/// variants carry `//` comments, not doc comments: clap would print those
+/// as a long list in `--help`, where the flag's own help already says it.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Dataset {
-    /// The UJI BLE RSS database (Mendoza-Silva et al. 2019): fingerprints
-    /// of a library and an office.
+    // The UJI BLE RSS database (Mendoza-Silva et al. 2019): fingerprints of
+    // a library and an office.
     #[value(name = "uji-ble-2018")]
     UjiBle2018,
-    /// The Danis et al. tracks: 12 receivers, one moving beacon, camera truth.
+    // The Danis et al. tracks: 12 receivers, one moving beacon, camera truth.
     #[value(name = "danis-tetam")]
     DanisTetam,
 }
