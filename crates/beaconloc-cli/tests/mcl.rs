@@ -164,7 +164,7 @@ fn bad_input_is_an_error_naming_what_is_wrong() {
         (&["--initial-pose", "1,2"][..], "--initial-pose `1,2`"),
         (&["--initial-pose", "1,x,0"][..], "--initial-pose `1,x,0`"),
         (&["--initial-pose", "1,2,NaN"][..], "not finite"),
-        (&["--laser-model", "sonar"][..], "valid: likelihood-field, beam"),
+        (&["--laser-model", "sonar"][..], "[possible values: likelihood-field, beam]"),
         (&["--odom-alpha", "0.2,0.2"][..], "--odom-alpha"),
         (&["--min-particles", "3000"][..], "min_particles"),
     ] {
