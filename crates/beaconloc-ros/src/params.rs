@@ -265,6 +265,39 @@ impl NodeParams {
         Err(file_err(format!("no section for node `{NODE_NAME}` or `/**` (found: {})", keys.join(", "))))
     }
 
+    /// The supervisor's configuration from the `supervisor_*` parameters
+    /// (checked even when `supervise` is off).
+    fn supervisor_config(&self) -> Result<SupervisorConfig> {
+        let config = SupervisorConfig {
+            gate: self.supervisor_gate,
+            hold_s: self.supervisor_hold_s,
+            cooldown_s: self.supervisor_cooldown_s,
+            max_ble_sigma_m: self.supervisor_max_ble_sigma_m,
+            max_age_s: self.supervisor_max_age_s,
+            ble_sigma_floor_m: self.supervisor_ble_sigma_floor_m,
+            yaw_variance_rad2: self.supervisor_yaw_variance,
+            ..SupervisorConfig::default()
+        };
+        if let Err(e) = config.validate() {
+            // The core names its field (`gate`, `hold_s`, ...); say which parameter that is.
+            let field = match &e {
+                beaconloc::Error::InvalidParameter { name, .. } | beaconloc::Error::NonFinite(name) => *name,
+                _ => "",
+            };
+            let (name, value) = match field {
+                "gate" => ("supervisor_gate", self.supervisor_gate),
+                "hold_s" => ("supervisor_hold_s", self.supervisor_hold_s),
+                "cooldown_s" => ("supervisor_cooldown_s", self.supervisor_cooldown_s),
+                "max_ble_sigma_m" => ("supervisor_max_ble_sigma_m", self.supervisor_max_ble_sigma_m),
+                "max_age_s" => ("supervisor_max_age_s", self.supervisor_max_age_s),
+                "ble_sigma_floor_m" => ("supervisor_ble_sigma_floor_m", self.supervisor_ble_sigma_floor_m),
+                _ => ("supervisor_yaw_variance", self.supervisor_yaw_variance),
+            };
+            return Err(bad(name, value, e.to_string()));
+        }
+        Ok(config)
+    }
+
     /// Checks every parameter and builds the localizer's configuration.
     pub fn validate(&self) -> Result<Settings> {
         let method: Method = self.method.parse().map_err(|e: beaconloc::Error| bad("method", &self.method, e.to_string()))?;
@@ -305,34 +338,7 @@ impl NodeParams {
         let odom_topic = absolute("odom_topic", &self.odom_topic)?;
         let amcl_pose_topic = absolute("amcl_pose_topic", &self.amcl_pose_topic)?;
         let initialpose_topic = absolute("initialpose_topic", &self.initialpose_topic)?;
-        let supervisor_config = SupervisorConfig {
-            gate: self.supervisor_gate,
-            hold_s: self.supervisor_hold_s,
-            cooldown_s: self.supervisor_cooldown_s,
-            max_ble_sigma_m: self.supervisor_max_ble_sigma_m,
-            max_age_s: self.supervisor_max_age_s,
-            ble_sigma_floor_m: self.supervisor_ble_sigma_floor_m,
-            yaw_variance_rad2: self.supervisor_yaw_variance,
-            ..SupervisorConfig::default()
-        };
-        if let Err(e) = supervisor_config.validate() {
-            // The core names its field (`gate`, `hold_s`, ...); say which parameter that is.
-            let field = match &e {
-                beaconloc::Error::InvalidParameter { name, .. } | beaconloc::Error::NonFinite(name) => *name,
-                _ => "",
-            };
-            let (name, value) = match field {
-                "gate" => ("supervisor_gate", self.supervisor_gate),
-                "hold_s" => ("supervisor_hold_s", self.supervisor_hold_s),
-                "cooldown_s" => ("supervisor_cooldown_s", self.supervisor_cooldown_s),
-                "max_ble_sigma_m" => ("supervisor_max_ble_sigma_m", self.supervisor_max_ble_sigma_m),
-                "max_age_s" => ("supervisor_max_age_s", self.supervisor_max_age_s),
-                "ble_sigma_floor_m" => ("supervisor_ble_sigma_floor_m", self.supervisor_ble_sigma_floor_m),
-                _ => ("supervisor_yaw_variance", self.supervisor_yaw_variance),
-            };
-            return Err(bad(name, value, e.to_string()));
-        }
-        let supervisor = self.supervise.then_some(supervisor_config);
+        let supervisor = self.supervise.then_some(self.supervisor_config()?);
         let group_id = match self.group_id {
             0 => None,
             g if (1..=u32::MAX as i64).contains(&g) => Some(g as u32),
