@@ -1,0 +1,70 @@
+//! `beaconloc locate`: poses from a scenario folder (or a bag), every
+//! method and filter asked for, into one poses.csv.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use super::common::{self, usage, BagArgs, FilterList, MethodList, Tuning};
+
+#[derive(Debug, Args)]
+pub struct LocateArgs {
+    /// Scenario folder, or a bag (MCAP file, rosbag2 folder, ROS 1 .bag).
+    pub scenario: PathBuf,
+    /// Methods, comma separated: trilat (= trilat-gn), trilat-linear,
+    /// trilat-gn, trilat-lm, trilat-lbfgs, knn (= knn3), knnK, wknn, wknnK,
+    /// pf, or all.
+    #[arg(long, default_value = "all")]
+    pub method: MethodList,
+    /// RSSI filters, comma separated: recent, ma (= moving-average:5), maN,
+    /// moving-average:N, ab (= alpha-beta:0.35:0.02), alpha-beta:A:B,
+    /// kalman, kalman:Q:R.
+    #[arg(long, default_value = "ab")]
+    pub filter: FilterList,
+    /// Output poses.csv (default: SCENARIO/poses.csv, or BAG.poses.csv beside a bag).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Occupancy grid (ROS map_server YAML, e.g. SCENARIO/map.yaml): particles
+    /// of the particle filter cannot cross or enter non-free cells.
+    #[arg(long, value_name = "MAP.yaml")]
+    pub map: Option<PathBuf>,
+    /// Use the walls listed in SCENARIO/scenario.yaml (`walls`: rows
+    /// `[x1, y1, x2, y2, attenuation_db]`, written by `simulate`) in the
+    /// particle filter's RSSI likelihood: a beacon behind a wall is expected
+    /// weaker by the wall's attenuation.
+    #[arg(long)]
+    pub walls: bool,
+    #[command(flatten)]
+    pub tuning: Tuning,
+    /// SCENARIO may also be a bag (MCAP file, rosbag2 folder, ROS 1 .bag).
+    #[command(flatten)]
+    pub bag: BagArgs,
+}
+
+/// Runs `beaconloc locate`.
+pub fn run(a: LocateArgs) -> Result<()> {
+    // Settings first: a typo in a flag should not wait for a large folder to load.
+    let mut configs = a.tuning.locate_configs(&a.filter)?;
+    let choice = a.tuning.models()?;
+    if let Some(map) = &a.map {
+        common::attach_map(&mut configs, map)?;
+    }
+    let s = match common::load_if_bag(&a.scenario, &a.bag)? {
+        Some(s) => s,
+        None => common::load(&a.scenario)?,
+    };
+    if a.walls {
+        let plan = std::sync::Arc::new(common::walls_of(&a.scenario)?);
+        for c in &mut configs {
+            c.pf.walls = Some(plan.clone());
+            c.validate().map_err(|e| usage(format!("--walls: {e}")))?;
+        }
+    }
+    let models = common::models_for(&s, choice);
+    let poses = common::run_all(&s, &a.method.0, &configs, &models)?;
+    let out = a.out.unwrap_or_else(|| common::default_poses_path(&a.scenario));
+    beaconloc_io::write_poses(&out, &poses).with_context(|| format!("writing {}", out.display()))?;
+    eprintln!("wrote {}: {} rows", out.display(), poses.len());
+    Ok(())
+}
