@@ -260,7 +260,7 @@ pub fn scenario_from_bag(
 /// The laser sweeps on `topics.scan`, each with its laser's mount from
 /// `topics.tf_static`, sorted by time (see [`crate::laser`] for the
 /// conversions and the module docs for what is counted).
-pub fn scans_from_bag(bag: &Bag, topics: &Topics, report: &mut BagReport) -> Result<Vec<beaconloc::laser::LaserScan>> {
+pub fn scans_from_bag(bag: &Bag, topics: &Topics, report: &mut BagReport) -> Result<Vec<beaconloc::world::laser::LaserScan>> {
     let mut tree = crate::laser::StaticTree::default();
     if bag.has_topic(&topics.tf_static) {
         for (_, _, m) in decode_topic::<TFMessage>(bag, &topics.tf_static)? {

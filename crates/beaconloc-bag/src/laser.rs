@@ -1,5 +1,5 @@
 //! Laser sweeps and laser-localizer poses between ROS messages and the
-//! core types: `sensor_msgs/LaserScan` and [`beaconloc::laser::LaserScan`],
+//! core types: `sensor_msgs/LaserScan` and [`beaconloc::world::laser::LaserScan`],
 //! the laser's mount from `/tf_static`, and `geometry_msgs/PoseWithCovarianceStamped`
 //! (nav2 AMCL's `amcl_pose`) and [`beaconloc::PoseEstimate`].
 //!
@@ -19,7 +19,7 @@
 
 use std::collections::BTreeMap;
 
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::{Cov2, PoseEstimate, Pose2};
 
 use crate::error::{BagError, Result};

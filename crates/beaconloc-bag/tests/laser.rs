@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::{Cov2, PoseEstimate, Pose2};
 use beaconloc_bag::convert::{amcl_poses_from_bag, scenario_from_bag, write_scenario_mcap_with, BagReport, Topics};
 use beaconloc_bag::read::Bag;

@@ -220,7 +220,7 @@ fn check_laser(name: &str, s: &beaconloc::Scenario, bag: &Bag, report: &beaconlo
 
 #[test]
 fn python_peers_read_our_laser_scans_and_amcl_poses_identically() {
-    use beaconloc::laser::{LaserScan, LaserSpec};
+    use beaconloc::world::laser::{LaserScan, LaserSpec};
     let Some(py) = python() else { return };
     let (mut s, _) = beaconloc_io::read_scenario(&example()).unwrap();
     let t0 = s.rssi[0].t_s;

@@ -4,7 +4,7 @@ use std::io::IsTerminal;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-/// A [`beaconloc::locate::LocateObserver`] that drives an indicatif bar,
+/// A [`beaconloc::pipeline::LocateObserver`] that drives an indicatif bar,
 /// shown only when stderr is a terminal.
 pub struct Bar {
     bar: Option<ProgressBar>,
@@ -24,7 +24,7 @@ impl Bar {
     }
 }
 
-impl beaconloc::locate::LocateObserver for Bar {
+impl beaconloc::pipeline::LocateObserver for Bar {
     fn progress(&mut self, done_s: f64, total_s: f64) {
         if let Some(b) = &self.bar {
             if total_s > 0.0 {

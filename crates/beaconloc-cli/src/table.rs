@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use beaconloc::metrics::MethodEvaluation;
+use beaconloc::pipeline::metrics::MethodEvaluation;
 
 /// The accuracy table: one row per method, errors in metres.
 pub fn accuracy(results: &BTreeMap<String, MethodEvaluation>) -> String {

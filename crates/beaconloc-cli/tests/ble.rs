@@ -11,7 +11,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use beaconloc::metrics;
+use beaconloc::pipeline::metrics;
 use beaconloc_adv::{Frame, LocationTag};
 use beaconloc_ble::mock::{tools_or_skip, MockBluez};
 

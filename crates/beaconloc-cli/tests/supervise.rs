@@ -95,7 +95,7 @@ fn supervise_twin_rooms_one_correct_reinit_after_the_kidnapping_and_none_when_ag
     assert!(t >= s.t_kidnap + 3.0 && t <= s.t_kidnap + 15.0, "re-init at {t}, kidnapped at {}", s.t_kidnap);
     assert!((8.0..=14.0).contains(&x) && (0.0..=5.0).contains(&y), "({x}, {y}) is not in room 2");
     let (truth, _) = beaconloc_io::read_scenario(&s.scenario).unwrap();
-    let err = beaconloc::metrics::truth_at(&truth.truth, t).unwrap().distance(&beaconloc::Point2::new(x, y));
+    let err = beaconloc::pipeline::metrics::truth_at(&truth.truth, t).unwrap().distance(&beaconloc::Point2::new(x, y));
     assert!(err < 2.5, "BLE fix {err} m from the truth");
     // Covariance: the BLE fix's plus the 1 m floor; yaw: AMCL's heading, variance pi^2/3.
     assert!(v[4] >= 1.0 && v[5] >= 1.0 && v[4] * v[5] > v[6] * v[6]);

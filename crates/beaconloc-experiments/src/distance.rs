@@ -15,7 +15,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_polynomial_in, fit_two_point, PathLossFit, PolyVariable, PolynomialFit};
+use beaconloc::rssi::calibration::{fit_least_squares, fit_polynomial, fit_polynomial_in, fit_two_point, PathLossFit, PolyVariable, PolynomialFit};
 use beaconloc::sim::{self, SimConfig};
 use beaconloc::PathLossModel;
 

@@ -2,7 +2,7 @@
 //! at 2 m, 40 s at 1 m from the beacon, one sample per second, through no
 //! filter (raw), moving averages of 5 and 10, the alpha-beta filter with
 //! the thesis's settings 1 (0.35 / 0.02) and 2 (0.15 / 0.005), and the 1-D
-//! Kalman filter, all from [`beaconloc::filter`].
+//! Kalman filter, all from [`beaconloc::rssi::filter`].
 //!
 //! Settling time is measured on the response averaged over many seeds
 //! (so noise does not decide it): the number of samples after the step
@@ -21,7 +21,7 @@ use std::path::Path;
 
 use rand::Rng;
 
-use beaconloc::filter::Kalman1D;
+use beaconloc::rssi::filter::Kalman1D;
 use beaconloc::sim::{RadioConfig, SimConfig};
 use beaconloc::{FilterSpec, PathLossModel};
 

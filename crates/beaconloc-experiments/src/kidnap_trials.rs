@@ -13,7 +13,7 @@
 
 use rand::Rng;
 
-use beaconloc::grid::OccupancyGrid;
+use beaconloc::world::grid::OccupancyGrid;
 use beaconloc::sim::{self, Kidnap, Route, SimConfig, ROW_PITCH_M};
 use beaconloc::{Point2, Pose2, Scenario};
 

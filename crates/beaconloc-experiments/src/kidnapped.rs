@@ -12,7 +12,7 @@
 //! | `amcl-recovery` | the same with augmented MCL (`alpha_slow` 0.001, `alpha_fast` 0.1): uniform injection over free space |
 //! | `ble-pf` | the BLE particle filter alone (RSSI likelihood through the walls, odometry, map) |
 //! | `fused` | [`beaconloc::amcl::FusedLocalizer`]: laser and BLE weigh the same particles, recovery draws from the BLE posterior |
-//! | `amcl+supervisor` | `amcl` watched by [`beaconloc::supervisor::Supervisor`], which sends `/initialpose` at the BLE fix when they disagree |
+//! | `amcl+supervisor` | `amcl` watched by [`beaconloc::amcl::supervisor::Supervisor`], which sends `/initialpose` at the BLE fix when they disagree |
 //!
 //! Per method: success rate (recovered: error below 0.5 m and staying
 //! there to the end, at least 10 s), time to recover, error after
@@ -25,13 +25,13 @@ use std::path::Path;
 use std::sync::Arc;
 
 use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
-use beaconloc::laser::LaserScan;
-use beaconloc::locate::{resolve_models, Calibrate, LocateConfig, Method};
-use beaconloc::online::OnlineLocator;
+use beaconloc::world::laser::LaserScan;
+use beaconloc::pipeline::{resolve_models, Calibrate, LocateConfig, Method};
+use beaconloc::pipeline::online::OnlineLocator;
 use beaconloc::pf::BookOdometry;
-use beaconloc::supervisor::{Supervisor, SupervisorConfig};
-use beaconloc::grid::OccupancyGrid;
-use beaconloc::sim::FloorPlan;
+use beaconloc::amcl::supervisor::{Supervisor, SupervisorConfig};
+use beaconloc::world::grid::OccupancyGrid;
+use beaconloc::world::FloorPlan;
 use beaconloc::{OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 
 use crate::kidnap_trials::{kidnap_trial, normal_drive, row_trial, Destination, Trial};

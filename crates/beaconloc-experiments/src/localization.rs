@@ -2,8 +2,8 @@
 //! each of 11 points; trilateration (Gauss-Newton) with the models fitted
 //! from the calibration survey and with the thesis's hand-tuned a = 50,
 //! b = 50 for every beacon, and the particle filter, all through the
-//! offline pipeline [`beaconloc::locate`] (what `beaconloc locate` runs)
-//! with the alpha-beta filter, scored by [`beaconloc::metrics`].
+//! offline pipeline [`beaconloc::pipeline`] (what `beaconloc locate` runs)
+//! with the alpha-beta filter, scored by [`beaconloc::pipeline::metrics`].
 //!
 //! Per point: the estimates made while parked there (a scatter like the
 //! thesis's figures 5.16-5.38) and their error statistics; over all
@@ -16,10 +16,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use beaconloc::locate::{self, resolve_models, Calibrate, Method, ModelSource};
-use beaconloc::metrics::{self, ErrorStats};
+use beaconloc::pipeline::{self, resolve_models, Calibrate, Method, ModelSource};
+use beaconloc::pipeline::metrics::{self, ErrorStats};
 use beaconloc::sim::{self, SimConfig};
-use beaconloc::trilat::Solver;
+use beaconloc::fix::trilat::Solver;
 use beaconloc::{FilterSpec, PathLossModel, Point2, PoseEstimate};
 
 use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
@@ -121,7 +121,7 @@ pub fn compute(cfg: &SimConfig, seed: u64) -> Result<Localization> {
     ];
     let mut methods = Vec::new();
     for (key, name, method, models) in runs {
-        let (mut poses, stats) = locate::locate(&s, method, models, &lcfg, &mut ())?;
+        let (mut poses, stats) = pipeline::locate(&s, method, models, &lcfg, &mut ())?;
         for p in &mut poses {
             p.method = key.to_string();
         }
@@ -366,7 +366,7 @@ fn report_md(r: &Localization, spread: Option<&SeedSpread>) -> Result<String> {
     let _ = writeln!(md, "# Localization at the 11 points (thesis 5.5), simulated\n");
     let _ = writeln!(
         md,
-        "The simulated lab (seed {}): beacons {}, the robot parked for 20 s at each of {} points. Pipeline: `beaconloc::locate` with the alpha-beta filter (0.35 / 0.02), Gauss-Newton trilateration once per second, the particle filter with 2000 particles and the RSSI likelihood (the `beaconloc locate` defaults). Errors against the interpolated ground truth (`beaconloc::metrics`).\n",
+        "The simulated lab (seed {}): beacons {}, the robot parked for 20 s at each of {} points. Pipeline: `beaconloc::pipeline` with the alpha-beta filter (0.35 / 0.02), Gauss-Newton trilateration once per second, the particle filter with 2000 particles and the RSSI likelihood (the `beaconloc locate` defaults). Errors against the interpolated ground truth (`beaconloc::pipeline::metrics`).\n",
         r.seed,
         r.beacons.iter().map(|b| b.0.as_str()).collect::<Vec<_>>().join(", "),
         r.points.len()

@@ -33,11 +33,11 @@
 
 use std::collections::BTreeMap;
 
-use beaconloc::calibration::from_truth::{fit_from_truth, readings_from_truth, FromTruthConfig, FromTruthFit, TruthReading};
-use beaconloc::fingerprint::{self, KnnConfig, RadioMap};
-use beaconloc::locate::{self, LocateConfig, Method};
-use beaconloc::metrics::{self, ErrorStats};
-use beaconloc::trilat::Solver;
+use beaconloc::rssi::calibration::from_truth::{fit_from_truth, readings_from_truth, FromTruthConfig, FromTruthFit, TruthReading};
+use beaconloc::fix::fingerprint::{self, KnnConfig, RadioMap};
+use beaconloc::pipeline::{self, LocateConfig, Method};
+use beaconloc::pipeline::metrics::{self, ErrorStats};
+use beaconloc::fix::trilat::Solver;
 use beaconloc::{FingerprintRow, PathLossModel, Point2, Scenario};
 
 use crate::Result;
@@ -415,7 +415,7 @@ pub fn danis_track(
             continue;
         }
         for (label, models) in [("per receiver, from truth", &own), ("pooled, from truth", &pooled)] {
-            let (poses, _stats) = locate::locate(test, *m, models, cfg, &mut ())?;
+            let (poses, _stats) = pipeline::locate(test, *m, models, cfg, &mut ())?;
             let eval = metrics::evaluate(&test.truth, &poses);
             let stats = eval.values().next().and_then(|e| e.stats);
             let method = match m {

@@ -2,7 +2,7 @@
 //! pipeline settings they use: each in one function, so a better simulator
 //! preset can replace it in one place.
 
-use beaconloc::locate::{LocateConfig, PfSettings};
+use beaconloc::pipeline::{LocateConfig, PfSettings};
 use beaconloc::pf::ThesisOdometry;
 use beaconloc::sim::{self, SimConfig};
 use beaconloc::{FilterSpec, Point2};

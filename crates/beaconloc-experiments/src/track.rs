@@ -4,7 +4,7 @@
 //! walls, the beacons with their ids, the ground-truth track and each
 //! method's track in its own colour; below it each method's position error
 //! over time against the ground truth interpolated at the estimate's time
-//! ([`beaconloc::metrics::truth_at`], as `beaconloc locate` scores). A
+//! ([`beaconloc::pipeline::metrics::truth_at`], as `beaconloc locate` scores). A
 //! scenario without ground truth gets the map panel only, and its title
 //! says so.
 //!
@@ -23,8 +23,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use beaconloc::grid::{Cell, OccupancyGrid};
-use beaconloc::metrics::{self, ErrorStats};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
+use beaconloc::pipeline::metrics::{self, ErrorStats};
 use beaconloc::{PoseEstimate, Scenario};
 use plotters::style::RGBColor;
 

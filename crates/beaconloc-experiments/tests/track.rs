@@ -1,12 +1,12 @@
 //! The track plot on the independent example scenario
 //! (../shared/peers/example-scenario, read with beaconloc-io), with poses
-//! made by `beaconloc::locate` here: the PNG's size and content, the SVG's
+//! made by `beaconloc::pipeline` here: the PNG's size and content, the SVG's
 //! legend, the bad-extension error, and a scenario without truth.
 
 use std::path::{Path, PathBuf};
 
-use beaconloc::grid::{Cell, OccupancyGrid};
-use beaconloc::locate::{self, resolve_models, Calibrate, LocateConfig, Method};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
+use beaconloc::pipeline::{self, resolve_models, Calibrate, LocateConfig, Method};
 use beaconloc::{PathLossModel, Point2, PoseEstimate, Scenario};
 use beaconloc_experiments::track::{write_track_plot, TrackPlot, MAX_POINTS_PER_SERIES};
 use beaconloc_experiments::Error;
@@ -23,9 +23,9 @@ fn scenario_and_poses() -> (Scenario, Vec<PoseEstimate>) {
     let mut poses = Vec::new();
     for method in ["trilat", "pf"] {
         let m: Method = method.parse().unwrap();
-        let (mut p, _) = locate::locate(&s, m, &models, &LocateConfig::default(), &mut ()).unwrap();
+        let (mut p, _) = pipeline::locate(&s, m, &models, &LocateConfig::default(), &mut ()).unwrap();
         for e in &mut p {
-            e.method = locate::label(&m, &beaconloc::FilterSpec::default());
+            e.method = pipeline::label(&m, &beaconloc::FilterSpec::default());
         }
         poses.extend(p);
     }

@@ -24,7 +24,7 @@
 //! assert_eq!(e.angle_rad, 0.0);
 //! ```
 
-use beaconloc::filter::FilteredRssi;
+use beaconloc::rssi::filter::FilteredRssi;
 use beaconloc::pf::Particles;
 use beaconloc::{Beacon, Cov2, PathLossModel, Point2, PoseEstimate, TruthSample};
 use foxglove::messages::{

@@ -2,7 +2,7 @@
 //!
 //! A Foxglove WebSocket server (the official Foxglove SDK,
 //! [`foxglove::WebSocketServer`]) fed by the streaming localizer
-//! [`beaconloc::online::OnlineLocator`]: a scenario is replayed in time
+//! [`beaconloc::pipeline::online::OnlineLocator`]: a scenario is replayed in time
 //! order at the recorded speed (or faster), and every estimate, the
 //! particle cloud, the filtered ranges and the ground truth go out on the
 //! channels below, with the scenario's time as log time. Foxglove (app or
@@ -37,7 +37,7 @@
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let (scenario, _) = beaconloc_io::read_scenario("scenario".as_ref())?;
 //! let default = beaconloc::PathLossModel::new(-59.0, 2.0)?;
-//! let models = beaconloc::locate::resolve_models(&scenario, default, beaconloc::locate::Calibrate::PerBeacon)
+//! let models = beaconloc::pipeline::resolve_models(&scenario, default, beaconloc::pipeline::Calibrate::PerBeacon)
 //!     .into_iter().map(|(m, _)| m).collect();
 //! let view = LiveView::start(&ServeOptions::default())?;
 //! view.wait_for_subscriber(std::time::Duration::from_millis(200));

@@ -4,10 +4,10 @@
 //! Requires: a scenario whose series are sorted by time (as
 //! `beaconloc_io::read_scenario` returns them).
 //!
-//! Order: the localizer's inputs in [`beaconloc::merge`] order (every RSSI
+//! Order: the localizer's inputs in [`beaconloc::pipeline::merge`] order (every RSSI
 //! sample at or before an odometry sample goes in before it), as
-//! [`beaconloc::locate::locate`] feeds the
-//! [`beaconloc::online::OnlineLocator`], so the replay gives the poses the
+//! [`beaconloc::pipeline::locate`] feeds the
+//! [`beaconloc::pipeline::online::OnlineLocator`], so the replay gives the poses the
 //! offline pipeline gives. Truth samples go in at their time; they do not
 //! reach the localizer.
 //!
@@ -21,7 +21,7 @@
 
 use std::time::{Duration, Instant};
 
-use beaconloc::merge::{self, merge};
+use beaconloc::pipeline::merge::{self, merge};
 use beaconloc::{OdomSample, RssiSample, Scenario, TruthSample};
 
 use crate::Error;
@@ -49,7 +49,7 @@ impl Event {
 }
 
 /// Every sample of `s` in replay order (see the module docs): the
-/// localizer's inputs in [`beaconloc::merge`] order, truth merged in.
+/// localizer's inputs in [`beaconloc::pipeline::merge`] order, truth merged in.
 pub fn events(s: &Scenario) -> Vec<Event> {
     let mut out = Vec::with_capacity(s.rssi.len() + s.odom.len() + s.truth.len());
     let mut truth = s.truth.iter().peekable();

@@ -22,8 +22,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use beaconloc::locate::{LocateConfig, LocateStats, Method};
-use beaconloc::online::{beacon_bounds, OnlineLocator};
+use beaconloc::pipeline::{LocateConfig, LocateStats, Method};
+use beaconloc::pipeline::online::{beacon_bounds, OnlineLocator};
 use beaconloc::{PathLossModel, PoseEstimate, Scenario};
 use foxglove::messages::{log, FrameTransforms, Log, PoseInFrame, PosesInFrame, SceneUpdate};
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};

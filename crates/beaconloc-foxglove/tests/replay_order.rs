@@ -4,8 +4,8 @@
 
 use std::path::PathBuf;
 
-use beaconloc::locate::{self, resolve_models, Calibrate, LocateConfig, Method};
-use beaconloc::online::OnlineLocator;
+use beaconloc::pipeline::{self, resolve_models, Calibrate, LocateConfig, Method};
+use beaconloc::pipeline::online::OnlineLocator;
 use beaconloc::{PathLossModel, Scenario};
 use beaconloc_foxglove::replay::{events, Event};
 
@@ -42,7 +42,7 @@ fn replay_order_gives_the_poses_of_locate() {
     cfg.pf.core.n_particles = 300;
     for method in ["pf", "trilat-gn", "knn3"] {
         let method: Method = method.parse().unwrap();
-        let (want, _) = locate::locate(&s, method, &models, &cfg, &mut ()).unwrap();
+        let (want, _) = pipeline::locate(&s, method, &models, &cfg, &mut ()).unwrap();
         let got = replayed(&s, method, &models, &cfg);
         assert!(!want.is_empty());
         assert_eq!(got, want, "{}", method.label());

@@ -34,7 +34,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use beaconloc::grid::{Cell, OccupancyGrid};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::Point2;
 use serde::Deserialize;
 

@@ -25,7 +25,7 @@
 //! bad range also gives its 0-based index in `ranges`.
 //!
 //! Reference: ROS `sensor_msgs/msg/LaserScan`; REP 117 ("Informational
-//! Distance Measurements"); [`beaconloc::laser`].
+//! Distance Measurements"); [`beaconloc::world::laser`].
 //!
 //! ```text
 //! t,angle_min,angle_increment,range_min,range_max,ranges
@@ -35,7 +35,7 @@
 use std::io::Read;
 use std::path::Path;
 
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::Pose2;
 
 use crate::read::{file_label, open_required, sort_by_time, Col, Row, Table};

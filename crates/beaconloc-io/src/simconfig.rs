@@ -20,9 +20,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use beaconloc::sim::{
-    self, Door, FloorPlan, Kidnap, Material, OdometryErrors, Room, ShadowingConfig, Side, SimBeacon, SimConfig,
-};
+use beaconloc::sim::{self, Kidnap, OdometryErrors, ShadowingConfig, SimBeacon, SimConfig};
+use beaconloc::world::{Door, FloorPlan, Material, Room, Side};
 use beaconloc::{Beacon, PathLossModel, Point2, Pose2};
 
 use crate::IoError;

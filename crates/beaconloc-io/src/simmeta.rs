@@ -111,10 +111,10 @@ impl SimMeta {
 
     /// The `walls` rows as the core's floor plan (the inverse of
     /// [`SimMeta::from_sim`]'s rows); `path` names the file in errors.
-    pub fn floor_plan(&self, path: &Path) -> Result<beaconloc::sim::FloorPlan, IoError> {
-        let mut plan = beaconloc::sim::FloorPlan::default();
+    pub fn floor_plan(&self, path: &Path) -> Result<beaconloc::world::FloorPlan, IoError> {
+        let mut plan = beaconloc::world::FloorPlan::default();
         for (i, w) in self.walls.iter().enumerate() {
-            let wall = beaconloc::sim::Wall::new(beaconloc::Point2::new(w[0], w[1]), beaconloc::Point2::new(w[2], w[3]), w[4])
+            let wall = beaconloc::world::Wall::new(beaconloc::Point2::new(w[0], w[1]), beaconloc::Point2::new(w[2], w[3]), w[4])
                 .map_err(|e| IoError::Yaml { path: path.to_path_buf(), line: None, why: format!("walls[{i}]: {e}") })?;
             plan.add_wall(wall);
         }

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use beaconloc::grid::{Cell, OccupancyGrid};
+use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::Point2;
 use beaconloc_io::import::{danis, uji};
 use beaconloc_io::IoError;

@@ -4,7 +4,7 @@
 
 use std::fs;
 
-use beaconloc::laser::{LaserScan, LaserSpec};
+use beaconloc::world::laser::{LaserScan, LaserSpec};
 use beaconloc::{Beacon, BeaconId, Point2, Pose2, Scenario};
 use beaconloc_io::{read_scans, read_scenario, read_scenario_map, write_scans, write_scenario, IoError, LoadReport};
 use proptest::prelude::*;
@@ -203,7 +203,7 @@ fn stale_scans_are_removed_and_a_uji_survey_table_is_not_laser_data() {
 fn the_scenario_map_is_optional_but_never_silently_broken() {
     let dir = tempfile::tempdir().unwrap();
     assert!(read_scenario_map(dir.path()).unwrap().is_none());
-    use beaconloc::grid::{Cell, OccupancyGrid};
+    use beaconloc::world::grid::{Cell, OccupancyGrid};
     let cells = (0..32).map(|i| if i % 8 == 0 || i >= 24 { Cell::Occupied } else { Cell::Free }).collect();
     let grid = OccupancyGrid::new(0.25, Point2::new(-1.0, 0.5), 8, 4, cells).unwrap();
     beaconloc_io::write_map(dir.path(), "map", &grid).unwrap();

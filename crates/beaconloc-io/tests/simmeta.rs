@@ -66,7 +66,7 @@ fn a_laser_section_adds_or_removes_the_laser() {
     let f = parse_sim_config("preset: thesis-lab\nlaser: {rate_hz: 2, range_max_m: 5.6, sigma_m: 0.02, mount: [0.1, 0, 0]}\n", p).unwrap();
     let l = f.config.laser.unwrap();
     assert_eq!((l.rate_hz, l.spec.range_max_m, l.noise.sigma_m, l.spec.mount.x), (2.0, 5.6, 0.02, 0.1));
-    assert_eq!(l.spec.n_beams, beaconloc::laser::LaserSpec::urg_04lx().n_beams, "unset keys keep the URG-04LX");
+    assert_eq!(l.spec.n_beams, beaconloc::world::laser::LaserSpec::urg_04lx().n_beams, "unset keys keep the URG-04LX");
     assert!(parse_sim_config("preset: kidnap-twins\nlaser: {enabled: false}\n", p).unwrap().config.laser.is_none());
     let e = parse_sim_config("preset: thesis-lab\nlaser: {range_min_m: 9}\n", p).unwrap_err().to_string();
     assert!(e.contains("laser.yaml") && e.contains("laser") && e.contains("range_min_m"), "{e}");

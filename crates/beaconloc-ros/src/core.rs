@@ -28,7 +28,7 @@
 //!   filter only, at most [`MAX_CLOUD_POSES`]).
 //! - `distances/<filter>`: every beacon in range: filtered RSSI, range from
 //!   its model, range sigma (`sigma_db` through the model's slope), position.
-//! - `initialpose` (parameter `supervise`): the [`beaconloc::supervisor`]
+//! - `initialpose` (parameter `supervise`): the [`beaconloc::amcl::supervisor`]
 //!   compares each estimate (with bl_pose's covariance, and the particles'
 //!   heading variance) with the last `amcl_pose` and, when they disagree
 //!   beyond the gate for the hold time, re-initializes AMCL at the estimate:
@@ -39,9 +39,9 @@
 
 use std::collections::HashMap;
 
-use beaconloc::locate::{resolve_models, LocateStats, Method};
-use beaconloc::online::OnlineLocator;
-use beaconloc::supervisor::{Reinit, Supervisor};
+use beaconloc::pipeline::{resolve_models, LocateStats, Method};
+use beaconloc::pipeline::online::OnlineLocator;
+use beaconloc::amcl::supervisor::{Reinit, Supervisor};
 use beaconloc::{Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistance, BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::builtin_interfaces::Time;

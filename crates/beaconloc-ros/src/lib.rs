@@ -3,7 +3,7 @@
 //! The thesis's nodes (section 4.2: beacon_listener's `location_tag`,
 //! rssi2distance's `distances/<filter>`, the localizer's `bl_pose`,
 //! beacon_tf_publisher's tf) as one node under `<robot>/beacon_localization`,
-//! around the same [`beaconloc::online::OnlineLocator`] that `beaconloc
+//! around the same [`beaconloc::pipeline::online::OnlineLocator`] that `beaconloc
 //! locate` runs.
 //!
 //! - [`params`]: the ROS 2 YAML parameter file, validated.

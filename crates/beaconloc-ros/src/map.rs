@@ -19,7 +19,7 @@
 
 use std::path::Path;
 
-use beaconloc::grid::{Cell, OccupancyGrid as Grid};
+use beaconloc::world::grid::{Cell, OccupancyGrid as Grid};
 use beaconloc_bag::msg::builtin_interfaces::Time;
 use beaconloc_bag::msg::geometry_msgs::{Point, Pose, Quaternion};
 use beaconloc_bag::msg::nav_msgs::{MapMetaData, OccupancyGrid};

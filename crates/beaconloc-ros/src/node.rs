@@ -3,7 +3,7 @@
 //! an MCAP recording, the Foxglove server, a test's memory).
 //!
 //! Requires a [`NodeCore`]. Replay feeds the samples in exactly the order
-//! `beaconloc::locate::locate` does ([`beaconloc::merge`]: every RSSI
+//! `beaconloc::pipeline::locate` does ([`beaconloc::pipeline::merge`]: every RSSI
 //! sample at or before an odometry sample first, then the odometry, then
 //! the rest; then the clock to the last sample), so the poses are the offline command's, bit for
 //! bit. `speed` paces the replay against the wall clock (1 = real time;
@@ -31,7 +31,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use beaconloc::merge::{merge, Event};
+use beaconloc::pipeline::merge::{merge, Event};
 use beaconloc::{PoseEstimate, Scenario};
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::geometry_msgs::{PoseArray, PoseWithCovarianceStamped};

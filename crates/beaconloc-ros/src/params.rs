@@ -23,10 +23,10 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use beaconloc::filter::FilterSpec;
-use beaconloc::locate::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, Method, MotionChoice, MotionKind};
+use beaconloc::rssi::filter::FilterSpec;
+use beaconloc::pipeline::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, Method, MotionChoice, MotionKind};
 use beaconloc::pf::EstimateKind;
-use beaconloc::supervisor::SupervisorConfig;
+use beaconloc::amcl::supervisor::SupervisorConfig;
 use beaconloc::PathLossModel;
 
 use crate::error::{NodeError, Result};
@@ -105,7 +105,7 @@ pub struct NodeParams {
     pub publish_tf: bool,
     /// Supervise a laser localizer: subscribe `amcl_pose_topic` and publish
     /// `initialpose_topic` at the node's own BLE fix when they disagree
-    /// (see [`beaconloc::supervisor`]).
+    /// (see [`beaconloc::amcl::supervisor`]).
     pub supervise: bool,
     /// The supervised localizer's pose (nav2_amcl's `amcl_pose`), relative to `/<robot>` unless absolute.
     pub amcl_pose_topic: String,

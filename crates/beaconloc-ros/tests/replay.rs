@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use beaconloc::locate::{locate, resolve_models};
+use beaconloc::pipeline::{locate, resolve_models};
 use beaconloc_ros::core::NodeCore;
 use beaconloc_ros::node::{MemorySink, Node, Out, Sink};
 use beaconloc_ros::params::NodeParams;

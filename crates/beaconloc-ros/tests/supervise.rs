@@ -10,7 +10,7 @@ use std::path::Path;
 use std::rc::Rc;
 use std::sync::atomic::AtomicBool;
 
-use beaconloc::supervisor::SupervisorStats;
+use beaconloc::amcl::supervisor::SupervisorStats;
 use beaconloc_bag::msg::geometry_msgs::PoseWithCovarianceStamped;
 use beaconloc_ros::core::NodeCore;
 use beaconloc_ros::node::{AmclSource, Node, Out, Sink};

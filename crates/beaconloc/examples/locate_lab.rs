@@ -4,8 +4,9 @@
 //!
 //! Run with `cargo run --release -p beaconloc --example locate_lab`.
 
-use beaconloc::locate::{self, resolve_models, Calibrate, LocateConfig, Method};
-use beaconloc::{metrics, sim, PathLossModel};
+use beaconloc::pipeline::{self, resolve_models, Calibrate, LocateConfig, Method};
+use beaconloc::pipeline::metrics;
+use beaconloc::{sim, PathLossModel};
 
 fn main() -> Result<(), beaconloc::Error> {
     // The simulated lab: beacons A, B, C, a robot parked at 11 points, seed 1.
@@ -18,7 +19,7 @@ fn main() -> Result<(), beaconloc::Error> {
         resolve_models(&scenario, fallback, Calibrate::PerBeacon).into_iter().map(|(m, _)| m).collect();
 
     // The particle filter over the RSSI and odometry, then the poses scored.
-    let (poses, _) = locate::locate(&scenario, Method::ParticleFilter, &models, &LocateConfig::default(), &mut ())?;
+    let (poses, _) = pipeline::locate(&scenario, Method::ParticleFilter, &models, &LocateConfig::default(), &mut ())?;
     for (method, eval) in metrics::evaluate(&scenario.truth, &poses) {
         if let Some(s) = eval.stats {
             println!("{method}: {} poses, mean error {:.2} m, p90 {:.2} m", poses.len(), s.mean_m, s.p90_m);

@@ -64,25 +64,6 @@ pub use world::{
     Scenario, TruthSample,
 };
 
-// COMPAT: the module paths before the re-layout, until the dependent crates move.
-#[doc(hidden)]
-pub use amcl::supervisor;
-#[doc(hidden)]
-pub use fix::{fingerprint, trilat};
-#[doc(hidden)]
-pub use pipeline::{merge, metrics, online};
-#[doc(hidden)]
-pub use rssi::{calibration, filter, pathloss};
-#[doc(hidden)]
-pub use world::{beacon, geometry, grid, laser, scenario};
-#[doc(hidden)]
-pub mod locate {
-    //! COMPAT
-    pub use crate::pipeline::config::*;
-    pub use crate::pipeline::models::*;
-    pub use crate::pipeline::offline::*;
-}
-
 /// The random number generator the project seeds everywhere: Xoshiro256++
 /// is fast, small and has a fixed, documented output stream on every
 /// platform (unlike `rand::rngs::SmallRng`, whose algorithm may change).

@@ -22,7 +22,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
-use beaconloc::metrics::ErrorStats;
+use beaconloc::pipeline::metrics::ErrorStats;
 use beaconloc::{FilterSpec, Scenario};
 use beaconloc_experiments::public_recordings::{self as bench, SurveyScan, UjiResults};
 use beaconloc_io::import::uji::{self, Split, Survey};

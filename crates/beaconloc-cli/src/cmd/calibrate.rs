@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
-use beaconloc::calibration::from_truth::{fit_from_truth, readings_from_truth, FromTruthConfig, RobustLoss, TruthReading};
-use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, samples_by_beacon, FitMethod, PathLossFit};
+use beaconloc::rssi::calibration::from_truth::{fit_from_truth, readings_from_truth, FromTruthConfig, RobustLoss, TruthReading};
+use beaconloc::rssi::calibration::{fit_least_squares, fit_polynomial, fit_two_point, samples_by_beacon, FitMethod, PathLossFit};
 use beaconloc::{Beacon, Point2};
 use beaconloc_io::import::uji;
 

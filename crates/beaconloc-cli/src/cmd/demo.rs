@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use beaconloc::locate::{Calibrate, Method};
-use beaconloc::{metrics, sim, FilterSpec, PathLossModel};
+use beaconloc::pipeline::{Calibrate, Method};
+use beaconloc::pipeline::metrics;
+use beaconloc::{sim, FilterSpec, PathLossModel};
 
 use super::common::{self, FilterList, Tuning};
 use super::simulate;
@@ -39,7 +40,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     // The thesis's hand-tuned model (a = 50, b = 50) for every beacon.
     let hand = PathLossModel::from_thesis_ab(50.0, 50.0)?;
     let hand_models = common::models_for(&s, (Calibrate::None, hand, true));
-    for mut p in common::run_all(&s, &[Method::Trilateration(beaconloc::trilat::Solver::GaussNewton)], &configs, &hand_models)? {
+    for mut p in common::run_all(&s, &[Method::Trilateration(beaconloc::fix::trilat::Solver::GaussNewton)], &configs, &hand_models)? {
         p.method = format!("{}_hand-tuned-50-50", p.method);
         poses.push(p);
     }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
-use beaconloc::metrics;
+use beaconloc::pipeline::metrics;
 
 use super::common::{self, usage};
 use crate::table;

@@ -17,9 +17,9 @@ use beaconloc::amcl::{
     AmclConfig, BeamModel, BeamModelConfig, FusedConfig, FusedLocalizer, FusionMode, LaserModel, LaserModelKind,
     LikelihoodField, LikelihoodFieldConfig,
 };
-use beaconloc::grid::OccupancyGrid;
-use beaconloc::laser::LaserScan;
-use beaconloc::locate::{Calibrate, LocateConfig, LocateObserver};
+use beaconloc::world::grid::OccupancyGrid;
+use beaconloc::world::laser::LaserScan;
+use beaconloc::pipeline::{Calibrate, LocateConfig, LocateObserver};
 use beaconloc::pf::motion::BOOK_ALPHA;
 use beaconloc::pf::BookOdometry;
 use beaconloc::{OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};

@@ -11,9 +11,9 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use tokio::sync::mpsc;
 
-use beaconloc::locate::{resolve_models, Method};
-use beaconloc::merge::{merge, Event};
-use beaconloc::online::OnlineLocator;
+use beaconloc::pipeline::{resolve_models, Method};
+use beaconloc::pipeline::merge::{merge, Event};
+use beaconloc::pipeline::online::OnlineLocator;
 use beaconloc::{Beacon, OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 use beaconloc_ble::Scanner;
 
@@ -151,7 +151,7 @@ pub async fn drive(loc: &mut OnlineLocator, rx: &mut mpsc::Receiver<Input>, sink
 }
 
 /// A scenario's samples in the order `locate` feeds them
-/// ([`beaconloc::merge`]: RSSI at or before an odometry sample first), paced at `speed` x recorded time (`None`: as
+/// ([`beaconloc::pipeline::merge`]: RSSI at or before an odometry sample first), paced at `speed` x recorded time (`None`: as
 /// fast as possible). Between samples the clock advances in 0.1 s steps of
 /// wall time; it never passes the next sample, so the poses do not depend
 /// on the speed.

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Args;
 
-use beaconloc::filter::{FilterSpec, RssiFilter};
+use beaconloc::rssi::filter::{FilterSpec, RssiFilter};
 use beaconloc::{Beacon, PathLossModel};
 use beaconloc_adv::{Frame, ReferenceDistance};
 use beaconloc_ble::Scanner;

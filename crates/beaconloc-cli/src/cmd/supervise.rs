@@ -1,5 +1,5 @@
 //! `beaconloc supervise`: runs the AMCL supervisor
-//! ([`beaconloc::supervisor`]) offline over a laser localizer's poses and the
+//! ([`beaconloc::amcl::supervisor`]) offline over a laser localizer's poses and the
 //! BLE particle filter's fixes, and writes the re-initializations it would
 //! have published on `/initialpose`.
 
@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 
-use beaconloc::supervisor::{HeadingSource, Reinit, Supervisor, SupervisorConfig};
+use beaconloc::amcl::supervisor::{HeadingSource, Reinit, Supervisor, SupervisorConfig};
 use beaconloc::PoseEstimate;
 use beaconloc_io::format_f64;
 
@@ -163,7 +163,7 @@ pub fn run(a: SuperviseArgs) -> Result<()> {
             r.amcl_position.y
         );
         if let Some(truth) = &truth {
-            match (beaconloc::metrics::truth_at(truth, r.t_s), beaconloc::metrics::truth_at(truth, r.amcl_t_s)) {
+            match (beaconloc::pipeline::metrics::truth_at(truth, r.t_s), beaconloc::pipeline::metrics::truth_at(truth, r.amcl_t_s)) {
                 (Some(tb), Some(ta)) => {
                     let (eb, ea) = (tb.distance(&r.pose.position()), ta.distance(&r.amcl_position));
                     // Correct: the re-initialization moves the belief closer to the truth.

@@ -7,7 +7,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use beaconloc::locate::Method;
+use beaconloc::pipeline::Method;
 use beaconloc_foxglove::replay::Speed;
 use beaconloc_foxglove::server::{LiveView, ReplayConfig, ServeOptions};
 

@@ -218,7 +218,7 @@ pub fn import_track(src: &Path, name: &str, receivers: &[Receiver]) -> Result<Tr
 
 /// Fraction of `track`'s truth positions that lie in free cells of `grid`,
 /// a check that the grid and the truth share a frame.
-pub fn truth_in_free_space(track: &Track, grid: &beaconloc::grid::OccupancyGrid) -> f64 {
+pub fn truth_in_free_space(track: &Track, grid: &beaconloc::world::grid::OccupancyGrid) -> f64 {
     let t = &track.scenario.truth;
     if t.is_empty() {
         return 0.0;
@@ -230,7 +230,7 @@ pub fn truth_in_free_space(track: &Track, grid: &beaconloc::grid::OccupancyGrid)
 /// receivers, with heights), rssi.csv, truth.csv (with the beacon's true
 /// height as an extra `z` column), scenario.yaml, and, when given, the
 /// occupancy grid as map.yaml + map.pgm.
-pub fn write_track(dir: &Path, track: &Track, grid: Option<&beaconloc::grid::OccupancyGrid>, source_note: &str) -> Result<()> {
+pub fn write_track(dir: &Path, track: &Track, grid: Option<&beaconloc::world::grid::OccupancyGrid>, source_note: &str) -> Result<()> {
     crate::write_scenario(dir, &track.scenario)?;
     write_truth_with_z(&dir.join("truth.csv"), &track.scenario.truth, &track.truth_z_m)?;
     if let Some(g) = grid {

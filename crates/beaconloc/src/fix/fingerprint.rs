@@ -330,7 +330,8 @@ pub struct KnnFix {
 /// Reference: thesis eq. 3.1 and section 3.1.
 ///
 /// ```
-/// use beaconloc::{fingerprint::{locate, KnnConfig, RadioMap}, Point2};
+/// use beaconloc::fix::fingerprint::{locate, KnnConfig, RadioMap};
+/// use beaconloc::Point2;
 /// let map = RadioMap::from_vectors(
 ///     vec![Point2::new(0.0, 0.0), Point2::new(4.0, 0.0)],
 ///     vec![Some(-50.0), Some(-70.0), Some(-70.0), Some(-50.0)],

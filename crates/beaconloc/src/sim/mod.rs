@@ -36,9 +36,7 @@ pub use channel::{
     ADV_CHANNELS,
 };
 pub use laser::{floor_plan_grid, LaserConfig, LaserNoise};
-// COMPAT: the floor plan moved to the world; until the dependent crates move.
-#[doc(hidden)]
-pub use crate::world::floorplan::{self, Door, FloorPlan, Material, NoObstacles, Obstacles, Room, Side, Wall};
+use crate::world::{FloorPlan, Obstacles};
 pub use presets::{kidnap_twins, office, preset, room_row, thesis_corridor, thesis_lab, twin_rooms, warehouse, PresetInfo, PRESETS, ROW_PITCH_M};
 pub use route::{Kidnap, KidnapEvent, OdometryErrors, Route, RouteConfig};
 
@@ -489,6 +487,7 @@ fn fingerprint_survey<O: Obstacles + ?Sized, R: Rng + ?Sized>(
 mod tests {
     use super::*;
     use crate::pf::ThesisOdometry;
+    use crate::world::{Material, NoObstacles, Wall};
     use crate::Pose2;
 
     fn run(seed: u64) -> (Scenario, SimTruth) {

@@ -11,9 +11,10 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 use super::{
-    ChannelConfig, Door, FadingConfig, FloorPlan, Kidnap, Material, OdometryConfig, OdometryErrors, RadioConfig, Room, Route,
-    RouteConfig, ScanConfig, ShadowingConfig, Side, SimBeacon, SimConfig,
+    ChannelConfig, FadingConfig, Kidnap, OdometryConfig, OdometryErrors, RadioConfig, Route, RouteConfig, ScanConfig, ShadowingConfig,
+    SimBeacon, SimConfig,
 };
+use crate::world::{Door, FloorPlan, Material, Room, Side, Wall};
 use crate::error::{Error, Result};
 use crate::{Beacon, PathLossModel, Point2, Pose2};
 
@@ -448,9 +449,9 @@ fn row_building(n_rooms: usize) -> Result<(FloorPlan, BeaconSpec)> {
     let mut plan = FloorPlan::default();
     let brick = Material::Brick.attenuation_db();
     // The corridor: south wall, closed ends, north wall open at the doors.
-    plan.add_wall(super::Wall::of(Material::Brick, p(0.0, 0.0), p(len, 0.0))?);
-    plan.add_wall(super::Wall::of(Material::Brick, p(0.0, 0.0), p(0.0, 2.0))?);
-    plan.add_wall(super::Wall::of(Material::Brick, p(len, 0.0), p(len, 2.0))?);
+    plan.add_wall(Wall::of(Material::Brick, p(0.0, 0.0), p(len, 0.0))?);
+    plan.add_wall(Wall::of(Material::Brick, p(0.0, 0.0), p(0.0, 2.0))?);
+    plan.add_wall(Wall::of(Material::Brick, p(len, 0.0), p(len, 2.0))?);
     let doors: Vec<(f64, f64)> = (0..n_rooms).map(|k| (k as f64 * ROW_PITCH_M + 1.0, 1.0)).collect();
     plan.add_wall_with_gaps(p(0.0, 2.0), p(len, 2.0), brick, &doors)?;
     plan.rooms.push(Room { name: "corridor".into(), lo: p(0.0, 0.0), hi: p(len, 2.0) });
@@ -458,9 +459,9 @@ fn row_building(n_rooms: usize) -> Result<(FloorPlan, BeaconSpec)> {
     for k in 0..n_rooms {
         let x0 = k as f64 * ROW_PITCH_M;
         let (lo, hi) = (p(x0, 2.0), p(x0 + ROW_ROOM_W, 7.0));
-        plan.add_wall(super::Wall::of(Material::Brick, p(lo.x, lo.y), p(lo.x, hi.y))?);
-        plan.add_wall(super::Wall::of(Material::Brick, p(hi.x, lo.y), p(hi.x, hi.y))?);
-        plan.add_wall(super::Wall::of(Material::Brick, p(lo.x, hi.y), p(hi.x, hi.y))?);
+        plan.add_wall(Wall::of(Material::Brick, p(lo.x, lo.y), p(lo.x, hi.y))?);
+        plan.add_wall(Wall::of(Material::Brick, p(hi.x, lo.y), p(hi.x, hi.y))?);
+        plan.add_wall(Wall::of(Material::Brick, p(lo.x, hi.y), p(hi.x, hi.y))?);
         plan.rooms.push(Room { name: format!("room {}", k + 1), lo, hi });
         for (bx0, by0, bx1, by1, m) in [
             (3.5, 4.0, 4.3, 4.8, Material::Wood),  // table
@@ -469,7 +470,7 @@ fn row_building(n_rooms: usize) -> Result<(FloorPlan, BeaconSpec)> {
         ] {
             let (a, b) = (p(x0 + bx0, by0), p(x0 + bx1, by1));
             for (u, v) in [(p(a.x, a.y), p(b.x, a.y)), (p(b.x, a.y), p(b.x, b.y)), (p(b.x, b.y), p(a.x, b.y)), (p(a.x, b.y), p(a.x, a.y))] {
-                plan.add_wall(super::Wall::of(m, u, v)?);
+                plan.add_wall(Wall::of(m, u, v)?);
             }
         }
         for (id, bx, by) in [("A", 0.4, 2.4), ("B", 5.6, 6.6), ("C", 5.6, 2.4)] {

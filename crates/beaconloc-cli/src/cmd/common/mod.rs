@@ -15,8 +15,8 @@ use anyhow::{bail, Context, Result};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 
 use beaconloc::choice::Choice;
-use beaconloc::filter::FilterSpec;
-use beaconloc::locate::{self, resolve_models, Calibrate, LocateConfig, Method, ModelSource};
+use beaconloc::rssi::filter::FilterSpec;
+use beaconloc::pipeline::{self, resolve_models, Calibrate, LocateConfig, Method, ModelSource};
 use beaconloc::{PathLossModel, PoseEstimate, Scenario};
 
 use crate::progress::Bar;
@@ -160,9 +160,9 @@ pub fn run_all(s: &Scenario, methods: &[Method], configs: &[LocateConfig], model
                 eprintln!("{}: skipped, the scenario has no fingerprints.csv", m.label());
                 continue;
             }
-            let label = locate::label(m, &cfg.filter);
+            let label = pipeline::label(m, &cfg.filter);
             let mut bar = Bar::new(&label);
-            let (poses, stats) = locate::locate(s, *m, models, cfg, &mut bar).with_context(|| format!("method {label}"))?;
+            let (poses, stats) = pipeline::locate(s, *m, models, cfg, &mut bar).with_context(|| format!("method {label}"))?;
             drop(bar);
             let mut notes = Vec::new();
             for (why, n) in &stats.no_fix {
@@ -186,7 +186,7 @@ pub fn run_all(s: &Scenario, methods: &[Method], configs: &[LocateConfig], model
 
 /// The walls of `dir/scenario.yaml` as a floor plan; an error names the
 /// file and the row when there are none or one is invalid.
-pub fn walls_of(dir: &Path) -> Result<beaconloc::sim::FloorPlan> {
+pub fn walls_of(dir: &Path) -> Result<beaconloc::world::FloorPlan> {
     let path = dir.join(beaconloc_io::META_FILE);
     let meta = beaconloc_io::read_sim_meta(dir)?.with_context(|| format!("--walls needs {}", path.display()))?;
     if meta.walls.is_empty() {

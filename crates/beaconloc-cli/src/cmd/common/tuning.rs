@@ -7,9 +7,9 @@
 use anyhow::{Context, Result};
 use clap::Args;
 
-use beaconloc::filter::FilterSpec;
-use beaconloc::fingerprint::KnnConfig;
-use beaconloc::locate::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, MotionChoice, MotionKind, PfSettings};
+use beaconloc::rssi::filter::FilterSpec;
+use beaconloc::fix::fingerprint::KnnConfig;
+use beaconloc::pipeline::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, MotionChoice, MotionKind, PfSettings};
 use beaconloc::pf::{EstimateKind, PfConfig, ResamplerKind, UpdateGate};
 use beaconloc::PathLossModel;
 

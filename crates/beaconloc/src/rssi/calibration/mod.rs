@@ -96,7 +96,7 @@ impl Conditioning {
     /// read from `beacons.csv` or a table.
     ///
     /// ```
-    /// use beaconloc::{calibration::Conditioning, PathLossModel};
+    /// use beaconloc::{rssi::calibration::Conditioning, PathLossModel};
     /// let c = PathLossModel::from_thesis_ab(68.215, 0.984).unwrap();
     /// assert!(!Conditioning::of_model(&c).ok);
     /// let a = PathLossModel::from_thesis_ab(50.167, 28.480).unwrap();
@@ -283,7 +283,7 @@ fn model_from_line(line: &Line) -> Result<PathLossModel> {
 /// outliers"); Hampel's MAD scale estimate.
 ///
 /// ```
-/// use beaconloc::{calibration::fit_least_squares, PathLossModel};
+/// use beaconloc::{rssi::calibration::fit_least_squares, PathLossModel};
 /// let truth = PathLossModel::new(-59.0, 2.0).unwrap();
 /// let s: Vec<(f64, f64)> = [0.5, 1.0, 2.0, 4.0].iter().map(|&d| (d, truth.rssi_at(d))).collect();
 /// let fit = fit_least_squares(&s, 3.0).unwrap();
