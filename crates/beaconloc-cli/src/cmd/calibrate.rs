@@ -11,7 +11,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
-use beaconloc::calibration::from_truth::{fit_from_truth, readings_from_truth, FromTruthConfig, RobustLoss, TruthReading};
+use beaconloc::calibration::from_truth::{
+    fit_from_truth, readings_from_truth, FromTruthConfig, RobustLoss, TruthReading, CAUCHY_C, HUBER_K,
+};
 use beaconloc::calibration::{fit_least_squares, fit_polynomial, fit_two_point, samples_by_beacon, FitMethod, PathLossFit};
 use beaconloc::{Beacon, Point2};
 use beaconloc_io::import::uji;
@@ -43,6 +45,11 @@ pub struct CalibrateArgs {
     pub truth: FromTruthArgs,
 }
 
+/// `--loss`'s help, with the constants of the robust losses.
+fn loss_help() -> String {
+    format!("Robust loss: huber (k = {HUBER_K}), cauchy (c = {CAUCHY_C}) or ls (plain least squares)")
+}
+
 /// The `--from-truth` flags of `beaconloc calibrate`.
 #[derive(Debug, Args, Clone)]
 pub struct FromTruthArgs {
@@ -56,8 +63,7 @@ pub struct FromTruthArgs {
     /// on together (e.g. the other tracks of a recording), repeatable.
     #[arg(long = "with", value_name = "DIR", requires = "from_truth")]
     pub with: Vec<PathBuf>,
-    /// Robust loss: huber (k = 1.345), cauchy (c = 2.385) or ls (plain least squares).
-    #[arg(long, value_parser = choice::<RobustLoss>(), default_value_t = FromTruthConfig::default().loss, requires = "from_truth")]
+    #[arg(long, help = loss_help(), value_parser = choice::<RobustLoss>(), default_value_t = FromTruthConfig::default().loss, requires = "from_truth")]
     pub loss: RobustLoss,
     /// Receiver height, m (beacon z in beacons.csv makes distances 3-D).
     #[arg(long, requires = "from_truth")]

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
+use clap::builder::PossibleValuesParser;
 use clap::Args;
 
 use beaconloc::sim::{self, SimConfig, SimTruth, PRESETS};
@@ -15,7 +16,7 @@ use super::common::usage;
 #[command(after_help = presets_help())]
 pub struct SimulateArgs {
     /// Preset to simulate (see the list below and --list-presets).
-    #[arg(long, conflicts_with = "config")]
+    #[arg(long, conflicts_with = "config", value_parser = PossibleValuesParser::new(PRESETS.iter().map(|p| p.name)), hide_possible_values = true)]
     pub preset: Option<String>,
     /// Simulator configuration file (YAML; see examples/sim-config.yaml).
     #[arg(long, value_name = "FILE")]
