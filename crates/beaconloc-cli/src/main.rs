@@ -138,4 +138,18 @@ mod tests {
         use clap::CommandFactory;
         crate::Cli::command().debug_assert();
     }
+
+    /// `beaconloc locate DIR` with no flags runs every method with the
+    /// core's default configuration (the map and walls come from data, with
+    /// `--map` / `--walls`, and are not set here).
+    #[test]
+    fn locate_without_flags_is_the_core_default() {
+        use clap::Parser;
+        let cli = crate::Cli::try_parse_from(["beaconloc", "locate", "some/dir"]).unwrap();
+        let crate::Command::Locate(a) = cli.command else { panic!("not locate") };
+        assert_eq!(a.method.0, beaconloc::locate::Method::all());
+        let configs = a.tuning.locate_configs(&a.filter).unwrap();
+        assert_eq!(configs, vec![beaconloc::locate::LocateConfig::default()]);
+        assert_eq!(a.tuning.models().unwrap().1, beaconloc::PathLossModel::DEFAULT);
+    }
 }
