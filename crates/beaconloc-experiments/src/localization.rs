@@ -364,9 +364,11 @@ fn write_map_plot(r: &Localization, dir: &Path) -> Result<Vec<PathBuf>> {
 fn report_md(r: &Localization, spread: Option<&SeedSpread>) -> Result<String> {
     let mut md = String::new();
     let _ = writeln!(md, "# Localization at the 11 points (thesis 5.5), simulated\n");
+    // The report text names the pipeline as it did before the re-layout, so
+    // that reports stay byte-identical across it (issue 12).
     let _ = writeln!(
         md,
-        "The simulated lab (seed {}): beacons {}, the robot parked for 20 s at each of {} points. Pipeline: `beaconloc::pipeline` with the alpha-beta filter (0.35 / 0.02), Gauss-Newton trilateration once per second, the particle filter with 2000 particles and the RSSI likelihood (the `beaconloc locate` defaults). Errors against the interpolated ground truth (`beaconloc::pipeline::metrics`).\n",
+        "The simulated lab (seed {}): beacons {}, the robot parked for 20 s at each of {} points. Pipeline: `beaconloc::locate` with the alpha-beta filter (0.35 / 0.02), Gauss-Newton trilateration once per second, the particle filter with 2000 particles and the RSSI likelihood (the `beaconloc locate` defaults). Errors against the interpolated ground truth (`beaconloc::metrics`).\n",
         r.seed,
         r.beacons.iter().map(|b| b.0.as_str()).collect::<Vec<_>>().join(", "),
         r.points.len()
