@@ -7,7 +7,7 @@
 //! - [`cdr`]: ROS 2 CDR with the encapsulation header; [`ros1`]: the ROS 1
 //!   layout of the messages a scenario needs.
 //! - [`read`]: MCAP, rosbag2 (sqlite3 or MCAP storage) and ROS 1 `.bag`
-//!   (format 2.0) into one list of messages; [`write`]: MCAP in the ROS 2
+//!   (format 2.0) into one list of messages; [`write`](mod@write): MCAP in the ROS 2
 //!   profile.
 //! - [`convert`]: bags to [`beaconloc::Scenario`] and back; [`laser`]:
 //!   `sensor_msgs/LaserScan`, laser mounts from `/tf_static` and

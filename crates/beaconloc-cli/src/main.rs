@@ -72,6 +72,9 @@ pub enum Command {
     /// Laser Monte Carlo localization (nav2_amcl) over a scenario's
     /// scans.csv, odometry and map, optionally fused with BLE (--ble).
     Mcl(Box<cmd::mcl::MclArgs>),
+    /// Draw a scenario and a poses file: map, walls, beacons, each method's
+    /// track against the truth, and the error over time (PNG or SVG).
+    Plot(cmd::plot::PlotArgs),
 }
 
 /// Runs the chosen subcommand.
@@ -94,6 +97,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Run(a) => cmd::run::run(*a),
         Command::Supervise(a) => cmd::supervise::run(*a),
         Command::Mcl(a) => cmd::mcl::run(*a),
+        Command::Plot(a) => cmd::plot::run(a),
     }
 }
 

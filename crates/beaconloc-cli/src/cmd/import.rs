@@ -26,7 +26,7 @@ pub struct ImportArgs {
     #[arg(long, default_value = "all")]
     pub track: String,
     /// danis-tetam: occupancy grid written as map.yaml + map.pgm: 0.1, 0.2,
-    /// 0.5, 1.0 (m per cell, the dataset's occ/tetam_<RES>.occ) or none.
+    /// 0.5, 1.0 (m per cell, the dataset's `occ/tetam_<RES>.occ`) or none.
     #[arg(long, default_value = "0.1")]
     pub grid: String,
     /// uji-ble-2018: the zone to import: lib, geo or all.

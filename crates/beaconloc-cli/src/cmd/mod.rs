@@ -11,6 +11,7 @@ pub mod experiment;
 pub mod import;
 pub mod locate;
 pub mod mcl;
+pub mod plot;
 pub mod record;
 #[cfg(feature = "ros")]
 pub mod ros;

@@ -9,8 +9,8 @@
 //! metre or two) but it knows the room. So:
 //!
 //! 1. AMCL's particles are weighed by the laser AND by the BLE RSSI
-//!    likelihood (the same [`RssiLogNormal`] / [`RssiThroughWalls`] /
-//!    [`RangeGaussian`] model and filtered RSSI as the BLE filter), which
+//!    likelihood (the same [`crate::pf::RssiLogNormal`] / [`crate::pf::RssiThroughWalls`] /
+//!    [`crate::pf::RangeGaussian`] model and filtered RSSI as the BLE filter), which
 //!    breaks the symmetry between look-alike places.
 //! 2. A BLE-only particle filter (an [`OnlineLocator`] with the PF method,
 //!    driven by the same odometry and kept in the map's free space) runs

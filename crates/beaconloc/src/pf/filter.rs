@@ -81,7 +81,7 @@ impl ParticleFilter {
     }
 
     /// Sets (or, with `None`, removes) the occupancy grid the particles
-    /// must stay in (see [`map`]). Particles already in non-free cells are
+    /// must stay in (see [`super::map`]). Particles already in non-free cells are
     /// not moved: set the map before initializing.
     pub fn set_map(&mut self, map: Option<MapConstraint>) {
         self.map = map;

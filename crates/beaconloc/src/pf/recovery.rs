@@ -14,7 +14,7 @@ fn log_add_exp(a: f64, b: f64) -> f64 {
 }
 
 /// Augmented MCL's short- and long-term averages of the measurement
-/// likelihood, in logs, shared by [`ParticleFilter`] and
+/// likelihood, in logs, shared by [`super::ParticleFilter`] and
 /// [`crate::amcl::Amcl`].
 ///
 /// Bias-corrected: the k-th likelihood since the last reset enters with

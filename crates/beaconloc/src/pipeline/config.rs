@@ -261,7 +261,7 @@ pub struct PfSettings {
     pub detection_floor_dbm: Option<f64>,
 }
 
-/// Everything [`locate`] needs besides the scenario.
+/// Everything [`super::locate`] needs besides the scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocateConfig {
     /// Per-beacon RSSI filter.

@@ -32,7 +32,7 @@ impl LocateObserver for () {
 }
 
 /// Runs `method` over the scenario. `models` gives each beacon's path-loss
-/// model (see [`resolve_models`]).
+/// model (see [`super::resolve_models`]).
 pub fn locate<O: LocateObserver>(
     s: &Scenario,
     method: Method,

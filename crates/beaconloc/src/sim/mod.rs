@@ -13,7 +13,8 @@
 //! (walls, correlated shadowing, fading, gaps) is what the estimators must
 //! be robust to.
 //!
-//! - [`floorplan`]: walls, rooms, doors, corridors; the [`Obstacles`] trait.
+//! - the floor plan it simulates is the world's ([`crate::world::floorplan`]: walls,
+//!   rooms, doors, corridors; the [`Obstacles`] trait through which it asks what the walls attenuate).
 //! - [`channel`]: [`RadioConfig`], shadowing field, fading, channels, scan gaps.
 //! - [`route`]: [`RouteConfig`], [`Route`], kidnappings, odometry errors.
 //! - [`presets`]: the named scenarios ([`preset`], [`PRESETS`]).
@@ -300,7 +301,7 @@ pub fn simulate<M: MotionModel, R: Rng + ?Sized>(
 /// ground truth, odometry corrupted by `odom_noise` (after the systematic
 /// errors of `cfg.odometry.errors`), and the calibration and fingerprint
 /// surveys, with `obstacles` as the walls (`cfg.floor_plan` is not used:
-/// pass it, or an occupancy grid, or [`NoObstacles`]).
+/// pass it, or an occupancy grid, or [`crate::world::NoObstacles`]).
 ///
 /// The random stream is consumed in a fixed order (shadowing fields, scan
 /// schedule, odometry, advertisements beacon by beacon, calibration,

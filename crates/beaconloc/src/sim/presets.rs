@@ -510,7 +510,7 @@ fn tour_of(room: usize) -> impl Iterator<Item = (f64, f64)> {
     ROW_TOUR.iter().map(move |&(x, y)| (x + room as f64 * ROW_PITCH_M, y))
 }
 
-/// The laser kidnapped-robot preset: two rooms of [`row_building`] (x 0-6
+/// The laser kidnapped-robot preset: two rooms of `row_building` (x 0-6
 /// and 7-13) whose laser views are the same: translated copies, doors,
 /// furniture and beacons included. The robot tours room 1, and half-way
 /// through its last stop there is carried to the same spot and heading in
@@ -528,7 +528,7 @@ pub fn kidnap_twins() -> Result<SimConfig> {
     Ok(cfg)
 }
 
-/// Four rooms of [`row_building`] along a 27 m corridor: the robot tours
+/// Four rooms of `row_building` along a 27 m corridor: the robot tours
 /// room 1, drives through the corridor into room 2 and tours it, and is
 /// then carried to the same spot in room 4 and tours that. The
 /// several-similar-rooms case: a laser localizer has four equally good
