@@ -196,13 +196,13 @@ fn ble_config(p: &Prepared, seed: u64) -> Result<LocateConfig> {
 
 /// The path-loss models fitted from the trial's calibration survey.
 fn fitted_models(trial: &Trial) -> Result<Vec<PathLossModel>> {
-    let default = PathLossModel::new(-59.0, 2.0)?;
+    let default = PathLossModel::DEFAULT;
     Ok(resolve_models(&trial.scenario, default, Calibrate::PerBeacon).into_iter().map(|r| r.0).collect())
 }
 
 /// nav2_amcl's `diff` motion model with its default alphas (0.2 each).
 fn motion() -> Result<BookOdometry> {
-    Ok(BookOdometry::new([0.2; 4])?)
+    Ok(BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA)?)
 }
 
 fn fused_config(trial: &Trial, mode: FusionMode, recovery_on: bool, start: Start, seed: u64) -> FusedConfig {

@@ -108,7 +108,7 @@ pub fn hand_tuned() -> Result<PathLossModel> {
 pub fn compute(cfg: &SimConfig, seed: u64) -> Result<Localization> {
     let (s, truth) = sim::simulate(cfg, &setup::odometry_noise()?, &mut beaconloc::seeded_rng(seed))?;
     let lcfg = setup::locate_config(FilterSpec::default(), seed)?;
-    let default = PathLossModel::new(-59.0, 2.0)?;
+    let default = PathLossModel::DEFAULT;
     let resolved = resolve_models(&s, default, Calibrate::PerBeacon);
     let fitted: Vec<PathLossModel> = resolved.iter().map(|r| r.0).collect();
     let hand = vec![hand_tuned()?; s.beacons.len()];

@@ -40,7 +40,7 @@ pub fn lab_config() -> SimConfig {
 /// The wheel-odometry noise the simulations draw from: the thesis motion
 /// model with the `beaconloc demo` / `simulate` alphas.
 pub fn odometry_noise() -> Result<ThesisOdometry> {
-    Ok(ThesisOdometry::new([0.01, 0.005, 0.01, 0.005])?)
+    Ok(ThesisOdometry::new(beaconloc::pf::motion::THESIS_ALPHA)?)
 }
 
 /// The walls to draw on map plots, as segments: the floor plan's walls,

@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let cfg = sim::thesis_lab();
     let (scenario, _) = sim::simulate(&cfg, &cfg.odometry_noise()?, &mut beaconloc::seeded_rng(1))?;
     let models: Vec<PathLossModel> =
-        resolve_models(&scenario, PathLossModel::new(-59.0, 2.0)?, Calibrate::PerBeacon).into_iter().map(|m| m.0).collect();
+        resolve_models(&scenario, PathLossModel::DEFAULT, Calibrate::PerBeacon).into_iter().map(|m| m.0).collect();
     let (poses, _) = pipeline::locate(&scenario, Method::ParticleFilter, &models, &LocateConfig::default(), &mut ())?;
     let estimate = poses.get(poses.len() / 2).ok_or("no estimate")?;
     let truth = scenario.truth.iter().find(|t| t.t_s >= estimate.t_s).ok_or("no truth after the estimate")?;

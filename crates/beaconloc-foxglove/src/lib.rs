@@ -36,7 +36,7 @@
 //! use beaconloc_foxglove::replay::Speed;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let (scenario, _) = beaconloc_io::read_scenario("scenario".as_ref())?;
-//! let default = beaconloc::PathLossModel::new(-59.0, 2.0)?;
+//! let default = beaconloc::PathLossModel::DEFAULT;
 //! let models = beaconloc::pipeline::resolve_models(&scenario, default, beaconloc::pipeline::Calibrate::PerBeacon)
 //!     .into_iter().map(|(m, _)| m).collect();
 //! let view = LiveView::start(&ServeOptions::default())?;

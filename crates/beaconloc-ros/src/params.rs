@@ -158,7 +158,7 @@ impl Default for NodeParams {
             sigma_db: d.sigma_db,
             particles: d.pf.core.n_particles as i64,
             likelihood: default_likelihood().0.to_string(),
-            sigma_range_m: 1.0,
+            sigma_range_m: beaconloc::pipeline::RANGE_SIGMA_M,
             motion: d.pf.motion.kind().to_string(),
             alpha: Vec::new(),
             update_min_d: d.pf.gate.min_trans_m,

@@ -38,7 +38,7 @@
 //! use beaconloc::{pf::ThesisOdometry, pf::motion::THESIS_ALPHA, seeded_rng, PathLossModel};
 //!
 //! let (scenario, _) = simulate(&thesis_lab(), &ThesisOdometry::new(THESIS_ALPHA).unwrap(), &mut seeded_rng(1)).unwrap();
-//! let models: Vec<PathLossModel> = resolve_models(&scenario, PathLossModel::new(-59.0, 2.0).unwrap(), Calibrate::PerBeacon)
+//! let models: Vec<PathLossModel> = resolve_models(&scenario, PathLossModel::DEFAULT, Calibrate::PerBeacon)
 //!     .into_iter()
 //!     .map(|(m, _)| m)
 //!     .collect();

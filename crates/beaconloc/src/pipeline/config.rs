@@ -204,6 +204,10 @@ impl Choice for LikelihoodKind {
 
 crate::choice_str!(LikelihoodKind);
 
+/// The std of [`LikelihoodChoice::Range`] when the range likelihood is
+/// chosen by name, m.
+pub const RANGE_SIGMA_M: f64 = 1.0;
+
 /// Measurement model choice for the particle filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LikelihoodChoice {

@@ -12,7 +12,7 @@ pub mod offline;
 pub mod online;
 
 pub use ble_model::BleModel;
-pub use config::{label, Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings};
+pub use config::{label, Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings, RANGE_SIGMA_M};
 pub use models::{resolve_models, ModelSource};
 pub use offline::{locate, LocateObserver};
 pub use online::OnlineLocator;

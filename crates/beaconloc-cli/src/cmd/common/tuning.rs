@@ -28,9 +28,7 @@ fn default_likelihood() -> (LikelihoodKind, f64) {
     }
 }
 
-/// Std of the range likelihood, m, when `--likelihood range` is chosen
-/// (the default likelihood is in dB and has none).
-const RANGE_SIGMA_M: f64 = 1.0;
+use beaconloc::pipeline::RANGE_SIGMA_M;
 
 /// `--alpha`'s help, with each model's own noise.
 fn alpha_help() -> String {
