@@ -20,7 +20,10 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use beaconloc::sim::{self, Kidnap, OdometryErrors, ShadowingConfig, SimBeacon, SimConfig};
+use beaconloc::sim::{
+    self, FadingConfig, Kidnap, LaserConfig, OdometryConfig, OdometryErrors, RadioConfig, RouteConfig, ShadowingConfig, SimBeacon,
+    SimConfig,
+};
 use beaconloc::world::{Door, FloorPlan, Material, Room, Side};
 use beaconloc::{Beacon, PathLossModel, Point2, Pose2};
 
@@ -253,170 +256,239 @@ pub fn read_sim_config(path: &Path) -> Result<SimFile, IoError> {
     parse_sim_config(&text, path)
 }
 
+/// An error of one field: its name in the file (`radio.fading.rician_k`,
+/// `beacons[2] (id b3)`) and why it is rejected. [`parse_sim_config`]
+/// turns it into an [`IoError::Yaml`] naming the file.
+type FieldError = (String, String);
+
+fn bad(field: &str, why: impl Into<String>) -> FieldError {
+    (field.to_string(), why.into())
+}
+
 /// [`read_sim_config`] on text already read; `path` is for messages.
 pub fn parse_sim_config(text: &str, path: &Path) -> Result<SimFile, IoError> {
-    let spec: FileSpec = serde_yaml_ng::from_str(text).map_err(|e| IoError::Yaml {
+    let mut spec: FileSpec = serde_yaml_ng::from_str(text).map_err(|e| IoError::Yaml {
         path: path.to_path_buf(),
         line: e.location().map(|l| l.line() as u64),
         why: e.to_string(),
     })?;
-    let field = |field: &str, why: String| IoError::Yaml { path: path.to_path_buf(), line: None, why: format!("field `{field}`: {why}") };
-    let mut cfg = match &spec.preset {
-        Some(p) => sim::preset(p).map_err(|e| field("preset", e.to_string()))?,
-        None => SimConfig::default(),
-    };
-    if let Some(a) = spec.area {
-        cfg.area = (Point2::new(a[0], a[1]), Point2::new(a[2], a[3]));
-        if !(a.iter().all(|v| v.is_finite()) && a[0] < a[2] && a[1] < a[3]) {
-            return Err(field("area", format!("{a:?}: expected finite [x_min, y_min, x_max, y_max] with min < max")));
-        }
-    }
-    if let Some(bs) = spec.beacons {
-        let mut seen = std::collections::HashSet::new();
-        cfg.beacons = Vec::with_capacity(bs.len());
-        for (i, b) in bs.into_iter().enumerate() {
-            let name = format!("beacons[{i}] (id {})", b.id);
-            if b.id.trim().is_empty() || !seen.insert(b.id.clone()) {
-                return Err(field(&name, "ids must be non-empty and unique".into()));
-            }
-            let model = PathLossModel::new(b.rssi_at_1m, b.path_loss_exponent).map_err(|e| field(&name, e.to_string()))?;
-            if !(b.x.is_finite() && b.y.is_finite() && b.z.is_none_or(f64::is_finite)) {
-                return Err(field(&name, "x, y and z must be finite".into()));
-            }
-            let beacon = Beacon { z_m: b.z, model: b.known_model.then_some(model), ..Beacon::new(b.id.as_str(), b.x, b.y) };
-            cfg.beacons.push(SimBeacon { beacon, true_model: model });
-        }
-    }
-    if let Some(fp) = spec.floor_plan {
-        cfg.floor_plan = floor_plan(fp).map_err(|(f, why)| field(&f, why))?;
-    }
-    if let Some(r) = spec.radio {
-        let radio = &mut cfg.radio;
-        set(&mut radio.sigma_db, r.sigma_db);
-        set(&mut radio.loss_prob, r.loss_prob);
-        set(&mut radio.floor_dbm, r.floor_dbm);
-        set(&mut radio.adv_interval_s, r.adv_interval_s);
-        set(&mut radio.adv_jitter_s, r.adv_jitter_s);
-        set(&mut radio.rx_offset_db, r.rx_offset_db);
-        set(&mut radio.rx_z_m, r.rx_z_m);
-        set(&mut radio.integer_dbm, r.integer_dbm);
-        set(&mut radio.channels.offsets_db, r.channel_offsets_db);
-        if let Some(s) = r.shadowing {
-            let sh: &mut ShadowingConfig = &mut radio.shadowing;
-            set(&mut sh.sigma_db, s.sigma_db);
-            set(&mut sh.decorrelation_m, s.decorrelation_m);
-            set(&mut sh.modes, s.modes);
-        }
-        if let Some(f) = r.fading {
-            if f.rician_k.is_some() {
-                radio.fading.rician_k = f.rician_k;
-            }
-            if f.enabled == Some(false) {
-                radio.fading.rician_k = None;
-            } else if f.enabled == Some(true) && radio.fading.rician_k.is_none() {
-                return Err(field("radio.fading.rician_k", "fading enabled without a K factor".into()));
-            }
-            set(&mut radio.fading.k_distance_exponent, f.k_distance_exponent);
-        }
-        if let Some(s) = r.scan {
-            set(&mut radio.scan.window_s, s.window_s);
-            set(&mut radio.scan.gap_s, s.gap_s);
-            set(&mut radio.scan.gap_jitter_s, s.gap_jitter_s);
-        }
-        cfg.radio.validate().map_err(|e| field("radio", e.to_string()))?;
-    }
-    if let Some(r) = spec.route {
-        let route = &mut cfg.route;
-        if let Some(s) = r.start {
-            route.start = Pose2::new(s[0], s[1], s[2]);
-        }
-        if let Some(p) = r.points {
-            route.points = p.into_iter().map(pt).collect();
-        }
-        set(&mut route.dwell_s, r.dwell_s);
-        set(&mut route.speed_mps, r.speed_mps);
-        set(&mut route.turn_rate_rps, r.turn_rate_rps);
-        set(&mut route.truth_rate_hz, r.truth_rate_hz);
-        set(&mut route.odom_rate_hz, r.odom_rate_hz);
-        if let Some(k) = r.kidnaps {
-            route.kidnaps = k.into_iter().map(|k| Kidnap { t_s: k.t, to: Pose2::new(k.to[0], k.to[1], k.to[2]) }).collect();
-        }
-        cfg.route.validate().map_err(|e| field("route", e.to_string()))?;
-    }
-    if let Some(o) = spec.odometry {
-        set(&mut cfg.odometry.alpha, o.alpha);
-        if o.wheel_radius_error.is_some() || o.track_width_error.is_some() {
-            if o.translation_scale.is_some() || o.rotation_scale.is_some() {
-                return Err(field("odometry", "give either the scales or the wheel errors, not both".into()));
-            }
-            cfg.odometry.errors =
-                OdometryErrors::from_wheel_errors(o.wheel_radius_error.unwrap_or(0.0), o.track_width_error.unwrap_or(0.0))
-                    .map_err(|e| field("odometry", e.to_string()))?;
-        }
-        set(&mut cfg.odometry.errors.translation_scale, o.translation_scale);
-        set(&mut cfg.odometry.errors.rotation_scale, o.rotation_scale);
-        cfg.odometry.errors.validate().map_err(|e| field("odometry", e.to_string()))?;
-        beaconloc::pf::ThesisOdometry::new(cfg.odometry.alpha).map_err(|e| field("odometry.alpha", e.to_string()))?;
-    }
-    if let Some(c) = spec.calibration {
-        set(&mut cfg.calibration_distances_m, c.distances_m);
-        set(&mut cfg.calibration_samples, c.samples);
-        if c.heading_rad.is_some() {
-            cfg.calibration_heading_rad = c.heading_rad;
-        }
-        for (i, &d) in cfg.calibration_distances_m.iter().enumerate() {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(field(&format!("calibration.distances_m[{i}]"), format!("{d}: must be > 0")));
-            }
-        }
-    }
-    if let Some(f) = spec.fingerprints {
-        if f.spacing_m.is_some() {
-            cfg.fingerprint_spacing_m = f.spacing_m;
-        }
-        set(&mut cfg.fingerprint_samples, f.samples);
-        if f.enabled == Some(false) {
-            cfg.fingerprint_spacing_m = None;
-        }
-        if let Some(h) = cfg.fingerprint_spacing_m {
-            if !(h.is_finite() && h > 0.0) {
-                return Err(field("fingerprints.spacing_m", format!("{h}: must be > 0")));
-            }
-        }
-    }
-    if let Some(l) = spec.laser {
-        if l.enabled == Some(false) {
-            cfg.laser = None;
-        } else {
-            let mut c = cfg.laser.unwrap_or_default();
-            set(&mut c.rate_hz, l.rate_hz);
-            set(&mut c.spec.angle_min_rad, l.angle_min_rad);
-            set(&mut c.spec.angle_increment_rad, l.angle_increment_rad);
-            set(&mut c.spec.n_beams, l.n_beams);
-            set(&mut c.spec.range_min_m, l.range_min_m);
-            set(&mut c.spec.range_max_m, l.range_max_m);
-            if let Some(m) = l.mount {
-                c.spec.mount = Pose2::new(m[0], m[1], m[2]);
-            }
-            set(&mut c.noise.sigma_m, l.sigma_m);
-            set(&mut c.noise.sigma_rel, l.sigma_rel);
-            set(&mut c.noise.p_dropout, l.p_dropout);
-            set(&mut c.noise.p_short, l.p_short);
-            set(&mut c.noise.quantum_m, l.quantum_m);
-            c.validate().map_err(|e| field("laser", e.to_string()))?;
-            cfg.laser = Some(c);
-        }
-    }
-    if cfg.beacons.is_empty() {
-        return Err(field("beacons", "no beacons (give a list, or a `preset:` to start from)".into()));
-    }
-    cfg.validate().map_err(|e| field("(configuration)", e.to_string()))?;
+    let field = |(field, why): FieldError| IoError::Yaml { path: path.to_path_buf(), line: None, why: format!("field `{field}`: {why}") };
+    let (preset, description) = (spec.preset.take(), spec.description.take());
     let name = spec
         .name
-        .or_else(|| spec.preset.clone())
+        .take()
+        .or_else(|| preset.clone())
         .or_else(|| path.file_stem().map(|s| s.to_string_lossy().to_string()))
         .unwrap_or_else(|| "simulated".into());
-    Ok(SimFile { config: cfg, name, description: spec.description, preset: spec.preset })
+    let mut cfg = match &preset {
+        Some(p) => sim::preset(p).map_err(|e| field(bad("preset", e.to_string())))?,
+        None => SimConfig::default(),
+    };
+    apply_sections(&mut cfg, spec).map_err(field)?;
+    Ok(SimFile { config: cfg, name, description, preset })
+}
+
+/// Overrides `cfg` with every section `s` gives (its `preset`, `name` and
+/// `description` already taken), in a fixed order: the first bad field
+/// reported does not depend on the order of the keys in the file. Then
+/// checks the whole configuration.
+fn apply_sections(cfg: &mut SimConfig, s: FileSpec) -> Result<(), FieldError> {
+    if let Some(a) = s.area {
+        cfg.area = area(a)?;
+    }
+    if let Some(bs) = s.beacons {
+        cfg.beacons = beacons(bs)?;
+    }
+    if let Some(fp) = s.floor_plan {
+        cfg.floor_plan = floor_plan(fp)?;
+    }
+    if let Some(r) = s.radio {
+        apply_radio(&mut cfg.radio, r)?;
+    }
+    if let Some(r) = s.route {
+        apply_route(&mut cfg.route, r)?;
+    }
+    if let Some(o) = s.odometry {
+        apply_odometry(&mut cfg.odometry, o)?;
+    }
+    if let Some(c) = s.calibration {
+        apply_calibration(cfg, c)?;
+    }
+    if let Some(f) = s.fingerprints {
+        apply_fingerprints(cfg, f)?;
+    }
+    if let Some(l) = s.laser {
+        apply_laser(&mut cfg.laser, l)?;
+    }
+    if cfg.beacons.is_empty() {
+        return Err(bad("beacons", "no beacons (give a list, or a `preset:` to start from)"));
+    }
+    cfg.validate().map_err(|e| bad("(configuration)", e.to_string()))
+}
+
+/// `area: [x_min, y_min, x_max, y_max]`.
+fn area(a: [f64; 4]) -> Result<(Point2, Point2), FieldError> {
+    if !(a.iter().all(|v| v.is_finite()) && a[0] < a[2] && a[1] < a[3]) {
+        return Err(bad("area", format!("{a:?}: expected finite [x_min, y_min, x_max, y_max] with min < max")));
+    }
+    Ok((Point2::new(a[0], a[1]), Point2::new(a[2], a[3])))
+}
+
+/// `beacons:` replaces the base's list; ids non-empty and unique.
+fn beacons(bs: Vec<BeaconSpec>) -> Result<Vec<SimBeacon>, FieldError> {
+    let mut seen = std::collections::HashSet::new();
+    let mut out = Vec::with_capacity(bs.len());
+    for (i, b) in bs.into_iter().enumerate() {
+        let name = format!("beacons[{i}] (id {})", b.id);
+        if b.id.trim().is_empty() || !seen.insert(b.id.clone()) {
+            return Err(bad(&name, "ids must be non-empty and unique"));
+        }
+        let model = PathLossModel::new(b.rssi_at_1m, b.path_loss_exponent).map_err(|e| bad(&name, e.to_string()))?;
+        if !(b.x.is_finite() && b.y.is_finite() && b.z.is_none_or(f64::is_finite)) {
+            return Err(bad(&name, "x, y and z must be finite"));
+        }
+        let beacon = Beacon { z_m: b.z, model: b.known_model.then_some(model), ..Beacon::new(b.id.as_str(), b.x, b.y) };
+        out.push(SimBeacon { beacon, true_model: model });
+    }
+    Ok(out)
+}
+
+/// `radio:`, field by field over the base's radio.
+fn apply_radio(radio: &mut RadioConfig, r: RadioSpec) -> Result<(), FieldError> {
+    set(&mut radio.sigma_db, r.sigma_db);
+    set(&mut radio.loss_prob, r.loss_prob);
+    set(&mut radio.floor_dbm, r.floor_dbm);
+    set(&mut radio.adv_interval_s, r.adv_interval_s);
+    set(&mut radio.adv_jitter_s, r.adv_jitter_s);
+    set(&mut radio.rx_offset_db, r.rx_offset_db);
+    set(&mut radio.rx_z_m, r.rx_z_m);
+    set(&mut radio.integer_dbm, r.integer_dbm);
+    set(&mut radio.channels.offsets_db, r.channel_offsets_db);
+    if let Some(s) = r.shadowing {
+        let sh: &mut ShadowingConfig = &mut radio.shadowing;
+        set(&mut sh.sigma_db, s.sigma_db);
+        set(&mut sh.decorrelation_m, s.decorrelation_m);
+        set(&mut sh.modes, s.modes);
+    }
+    if let Some(f) = r.fading {
+        apply_fading(&mut radio.fading, f)?;
+    }
+    if let Some(s) = r.scan {
+        set(&mut radio.scan.window_s, s.window_s);
+        set(&mut radio.scan.gap_s, s.gap_s);
+        set(&mut radio.scan.gap_jitter_s, s.gap_jitter_s);
+    }
+    radio.validate().map_err(|e| bad("radio", e.to_string()))
+}
+
+/// `radio.fading:`; `enabled: false` turns fast fading off, `enabled: true`
+/// needs a K factor (given here or by the base).
+fn apply_fading(fading: &mut FadingConfig, f: FadingSpec) -> Result<(), FieldError> {
+    if f.rician_k.is_some() {
+        fading.rician_k = f.rician_k;
+    }
+    if f.enabled == Some(false) {
+        fading.rician_k = None;
+    } else if f.enabled == Some(true) && fading.rician_k.is_none() {
+        return Err(bad("radio.fading.rician_k", "fading enabled without a K factor"));
+    }
+    set(&mut fading.k_distance_exponent, f.k_distance_exponent);
+    Ok(())
+}
+
+/// `route:`; `points` and `kidnaps` replace the base's lists.
+fn apply_route(route: &mut RouteConfig, r: RouteSpec) -> Result<(), FieldError> {
+    if let Some(s) = r.start {
+        route.start = Pose2::new(s[0], s[1], s[2]);
+    }
+    if let Some(p) = r.points {
+        route.points = p.into_iter().map(pt).collect();
+    }
+    set(&mut route.dwell_s, r.dwell_s);
+    set(&mut route.speed_mps, r.speed_mps);
+    set(&mut route.turn_rate_rps, r.turn_rate_rps);
+    set(&mut route.truth_rate_hz, r.truth_rate_hz);
+    set(&mut route.odom_rate_hz, r.odom_rate_hz);
+    if let Some(k) = r.kidnaps {
+        route.kidnaps = k.into_iter().map(|k| Kidnap { t_s: k.t, to: Pose2::new(k.to[0], k.to[1], k.to[2]) }).collect();
+    }
+    route.validate().map_err(|e| bad("route", e.to_string()))
+}
+
+/// `odometry:`; the systematic errors as scales or as wheel errors, not both.
+fn apply_odometry(odometry: &mut OdometryConfig, o: OdometrySpec) -> Result<(), FieldError> {
+    set(&mut odometry.alpha, o.alpha);
+    if o.wheel_radius_error.is_some() || o.track_width_error.is_some() {
+        if o.translation_scale.is_some() || o.rotation_scale.is_some() {
+            return Err(bad("odometry", "give either the scales or the wheel errors, not both"));
+        }
+        odometry.errors =
+            OdometryErrors::from_wheel_errors(o.wheel_radius_error.unwrap_or(0.0), o.track_width_error.unwrap_or(0.0))
+                .map_err(|e| bad("odometry", e.to_string()))?;
+    }
+    set(&mut odometry.errors.translation_scale, o.translation_scale);
+    set(&mut odometry.errors.rotation_scale, o.rotation_scale);
+    odometry.errors.validate().map_err(|e| bad("odometry", e.to_string()))?;
+    beaconloc::pf::ThesisOdometry::new(odometry.alpha).map_err(|e| bad("odometry.alpha", e.to_string()))?;
+    Ok(())
+}
+
+/// `calibration:`; every distance > 0.
+fn apply_calibration(cfg: &mut SimConfig, c: CalibrationSpec) -> Result<(), FieldError> {
+    set(&mut cfg.calibration_distances_m, c.distances_m);
+    set(&mut cfg.calibration_samples, c.samples);
+    if c.heading_rad.is_some() {
+        cfg.calibration_heading_rad = c.heading_rad;
+    }
+    for (i, &d) in cfg.calibration_distances_m.iter().enumerate() {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(bad(&format!("calibration.distances_m[{i}]"), format!("{d}: must be > 0")));
+        }
+    }
+    Ok(())
+}
+
+/// `fingerprints:`; `enabled: false` drops the survey.
+fn apply_fingerprints(cfg: &mut SimConfig, f: FingerprintSpec) -> Result<(), FieldError> {
+    if f.spacing_m.is_some() {
+        cfg.fingerprint_spacing_m = f.spacing_m;
+    }
+    set(&mut cfg.fingerprint_samples, f.samples);
+    if f.enabled == Some(false) {
+        cfg.fingerprint_spacing_m = None;
+    }
+    if let Some(h) = cfg.fingerprint_spacing_m {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(bad("fingerprints.spacing_m", format!("{h}: must be > 0")));
+        }
+    }
+    Ok(())
+}
+
+/// `laser:`; over the base's laser, or the default one when the base has none.
+fn apply_laser(laser: &mut Option<LaserConfig>, l: LaserSpecFile) -> Result<(), FieldError> {
+    if l.enabled == Some(false) {
+        *laser = None;
+        return Ok(());
+    }
+    let mut c = laser.take().unwrap_or_default();
+    set(&mut c.rate_hz, l.rate_hz);
+    set(&mut c.spec.angle_min_rad, l.angle_min_rad);
+    set(&mut c.spec.angle_increment_rad, l.angle_increment_rad);
+    set(&mut c.spec.n_beams, l.n_beams);
+    set(&mut c.spec.range_min_m, l.range_min_m);
+    set(&mut c.spec.range_max_m, l.range_max_m);
+    if let Some(m) = l.mount {
+        c.spec.mount = Pose2::new(m[0], m[1], m[2]);
+    }
+    set(&mut c.noise.sigma_m, l.sigma_m);
+    set(&mut c.noise.sigma_rel, l.sigma_rel);
+    set(&mut c.noise.p_dropout, l.p_dropout);
+    set(&mut c.noise.p_short, l.p_short);
+    set(&mut c.noise.quantum_m, l.quantum_m);
+    c.validate().map_err(|e| bad("laser", e.to_string()))?;
+    *laser = Some(c);
+    Ok(())
 }
 
 fn material_db(material: &Option<String>, attenuation_db: Option<f64>) -> Result<f64, String> {
@@ -428,7 +500,7 @@ fn material_db(material: &Option<String>, attenuation_db: Option<f64>) -> Result
     }
 }
 
-fn floor_plan(fp: FloorPlanSpec) -> Result<FloorPlan, (String, String)> {
+fn floor_plan(fp: FloorPlanSpec) -> Result<FloorPlan, FieldError> {
     let mut plan = FloorPlan::default();
     for (i, w) in fp.walls.iter().enumerate() {
         let f = || format!("floor_plan.walls[{i}]");
