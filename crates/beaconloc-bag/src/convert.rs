@@ -140,34 +140,54 @@ pub fn scenario_from_bag(
     beacons: Option<Vec<Beacon>>,
 ) -> Result<(Scenario, BagReport, Option<Vec<u8>>)> {
     let mut report = BagReport { skipped_encoding: bag.skipped_encoding.clone(), ..Default::default() };
-    let missing = |topic: &str| BagError::MissingTopic {
-        path: bag.path.clone(),
-        topic: topic.to_string(),
-        available: bag.topics().iter().map(|(t, (ty, n))| format!("{t} [{ty}, {n}]")).collect::<Vec<_>>().join(", "),
-    };
-    let beacons = match beacons {
-        Some(b) => {
-            report.beacons_from = "the beacons file".into();
-            b
-        }
-        None => {
-            let maps = decode_topic::<BeaconMap>(bag, &topics.beacons)?;
-            let (_, _, map) = maps.last().ok_or_else(|| BagError::Format {
-                path: bag.path.clone(),
-                reason: format!("no beacons: pass a beacons.csv, or record a beaconloc_msgs/BeaconMap on {}", topics.beacons),
-            })?;
-            report.beacons_from = format!("{} in the bag", topics.beacons);
-            beacons_from_map(map, &topics.beacons)?
-        }
-    };
+    let beacons = scenario_beacons(bag, topics, beacons, &mut report)?;
     if !bag.has_topic(&topics.rssi) {
-        return Err(missing(&topics.rssi));
+        return Err(BagError::MissingTopic {
+            path: bag.path.clone(),
+            topic: topics.rssi.clone(),
+            available: bag.topics().iter().map(|(t, (ty, n))| format!("{t} [{ty}, {n}]")).collect::<Vec<_>>().join(", "),
+        });
     }
     let mut s = Scenario { beacons, ..Default::default() };
-    let mut index: BTreeMap<&str, usize> = BTreeMap::new();
-    for (i, b) in s.beacons.iter().enumerate() {
-        index.insert(b.id.0.as_str(), i);
+    s.rssi = rssi_from_bag(bag, topics, &s.beacons, &mut report)?;
+    if bag.has_topic(&topics.odom) {
+        s.odom = odom_from_bag(bag, topics, &mut report)?;
     }
+    if bag.has_topic(&topics.truth) {
+        s.truth = truth_from_bag(bag, topics, &mut report)?;
+    }
+    if bag.has_topic(&topics.scan) {
+        s.scans = scans_from_bag(bag, topics, &mut report)?;
+    }
+    read_csv_attachments(bag, &mut s, &mut report)?;
+    let meta = bag.attachment(beaconloc_io::META_FILE).map(|d| d.to_vec());
+    if meta.is_some() {
+        report.attachments.push(beaconloc_io::META_FILE.to_string());
+    }
+    Ok((s, report, meta))
+}
+
+/// The scenario's beacons: `given` (a beacons file) when there is one,
+/// else the last `BeaconMap` on `topics.beacons`; `report.beacons_from`
+/// says which.
+fn scenario_beacons(bag: &Bag, topics: &Topics, given: Option<Vec<Beacon>>, report: &mut BagReport) -> Result<Vec<Beacon>> {
+    if let Some(b) = given {
+        report.beacons_from = "the beacons file".into();
+        return Ok(b);
+    }
+    let maps = decode_topic::<BeaconMap>(bag, &topics.beacons)?;
+    let (_, _, map) = maps.last().ok_or_else(|| BagError::Format {
+        path: bag.path.clone(),
+        reason: format!("no beacons: pass a beacons.csv, or record a beaconloc_msgs/BeaconMap on {}", topics.beacons),
+    })?;
+    report.beacons_from = format!("{} in the bag", topics.beacons);
+    beacons_from_map(map, &topics.beacons)
+}
+
+/// The advertisements on `topics.rssi` of the `beacons`, sorted by time;
+/// other beacons' and non-finite ones are counted skips.
+fn rssi_from_bag(bag: &Bag, topics: &Topics, beacons: &[Beacon], report: &mut BagReport) -> Result<Vec<RssiSample>> {
+    let index: BTreeMap<&str, usize> = beacons.iter().enumerate().map(|(i, b)| (b.id.0.as_str(), i)).collect();
     let mut rssi = Vec::new();
     for (_, _, m) in decode_topic::<LocationTag>(bag, &topics.rssi)? {
         let t_s = m.header.stamp.as_secs_f64();
@@ -181,80 +201,87 @@ pub fn scenario_from_bag(
         }
     }
     report.used.insert(topics.rssi.clone(), rssi.len());
-    s.rssi = sorted(rssi, |r| r.t_s, &topics.rssi, &mut report);
+    Ok(sorted(rssi, |r| r.t_s, &topics.rssi, report))
+}
 
-    if bag.has_topic(&topics.odom) {
-        let mut odom = Vec::new();
-        for (_, _, m) in decode_topic::<Odometry>(bag, &topics.odom)? {
-            let p = m.pose.pose;
-            match p.orientation.yaw() {
-                Some(theta) if p.position.x.is_finite() && p.position.y.is_finite() => odom.push(OdomSample {
-                    t_s: m.header.stamp.as_secs_f64(),
-                    pose_in_odom: Pose2::new(p.position.x, p.position.y, theta),
-                }),
-                _ => *report.non_finite.entry(topics.odom.clone()).or_default() += 1,
-            }
+/// The odometry on `topics.odom`, sorted by time; a non-finite position or
+/// heading is a counted skip.
+fn odom_from_bag(bag: &Bag, topics: &Topics, report: &mut BagReport) -> Result<Vec<OdomSample>> {
+    let mut odom = Vec::new();
+    for (_, _, m) in decode_topic::<Odometry>(bag, &topics.odom)? {
+        let p = m.pose.pose;
+        match p.orientation.yaw() {
+            Some(theta) if p.position.x.is_finite() && p.position.y.is_finite() => odom.push(OdomSample {
+                t_s: m.header.stamp.as_secs_f64(),
+                pose_in_odom: Pose2::new(p.position.x, p.position.y, theta),
+            }),
+            _ => *report.non_finite.entry(topics.odom.clone()).or_default() += 1,
         }
-        report.used.insert(topics.odom.clone(), odom.len());
-        s.odom = sorted(odom, |o| o.t_s, &topics.odom, &mut report);
     }
+    report.used.insert(topics.odom.clone(), odom.len());
+    Ok(sorted(odom, |o| o.t_s, &topics.odom, report))
+}
 
-    if bag.has_topic(&topics.truth) {
-        let ty = bag.on_topic(&topics.truth).next().map(|m| m.type_name.clone()).unwrap_or_default();
-        let poses: Vec<(Header, Pose)> = if ty == PoseStamped::TYPE_NAME {
-            decode_topic::<PoseStamped>(bag, &topics.truth)?.into_iter().map(|(_, _, m)| (m.header, m.pose)).collect()
-        } else if ty == PoseWithCovarianceStamped::TYPE_NAME {
-            decode_topic::<PoseWithCovarianceStamped>(bag, &topics.truth)?.into_iter().map(|(_, _, m)| (m.header, m.pose.pose)).collect()
-        } else if ty == Odometry::TYPE_NAME {
-            decode_topic::<Odometry>(bag, &topics.truth)?.into_iter().map(|(_, _, m)| (m.header, m.pose.pose)).collect()
-        } else {
-            return Err(BagError::Message {
-                topic: topics.truth.clone(),
-                index: 0,
-                t_s: 0.0,
-                reason: format!("ground truth of type {ty} (expected geometry_msgs/PoseStamped, PoseWithCovarianceStamped or nav_msgs/Odometry)"),
-            });
-        };
-        let mut truth = Vec::new();
-        for (h, p) in poses {
-            if !(p.position.x.is_finite() && p.position.y.is_finite()) {
-                *report.non_finite.entry(topics.truth.clone()).or_default() += 1;
-                continue;
-            }
-            truth.push(TruthSample { t_s: h.stamp.as_secs_f64(), x_m: p.position.x, y_m: p.position.y, theta_rad: p.orientation.yaw() });
+/// The ground truth on `topics.truth` (any of the three pose types),
+/// sorted by time; a non-finite position is a counted skip, a zero
+/// quaternion a truth without heading.
+fn truth_from_bag(bag: &Bag, topics: &Topics, report: &mut BagReport) -> Result<Vec<TruthSample>> {
+    let mut truth = Vec::new();
+    for (h, p) in truth_poses(bag, &topics.truth)? {
+        if !(p.position.x.is_finite() && p.position.y.is_finite()) {
+            *report.non_finite.entry(topics.truth.clone()).or_default() += 1;
+            continue;
         }
-        report.used.insert(topics.truth.clone(), truth.len());
-        s.truth = sorted(truth, |t| t.t_s, &topics.truth, &mut report);
+        truth.push(TruthSample { t_s: h.stamp.as_secs_f64(), x_m: p.position.x, y_m: p.position.y, theta_rad: p.orientation.yaw() });
     }
+    report.used.insert(topics.truth.clone(), truth.len());
+    Ok(sorted(truth, |t| t.t_s, &topics.truth, report))
+}
 
-    if bag.has_topic(&topics.scan) {
-        s.scans = scans_from_bag(bag, topics, &mut report)?;
-    }
+/// The stamped poses on `topic`, decoded by the type of its first message:
+/// `PoseStamped`, `PoseWithCovarianceStamped` or `Odometry`.
+fn truth_poses(bag: &Bag, topic: &str) -> Result<Vec<(Header, Pose)>> {
+    let ty = bag.on_topic(topic).next().map(|m| m.type_name.clone()).unwrap_or_default();
+    Ok(if ty == PoseStamped::TYPE_NAME {
+        decode_topic::<PoseStamped>(bag, topic)?.into_iter().map(|(_, _, m)| (m.header, m.pose)).collect()
+    } else if ty == PoseWithCovarianceStamped::TYPE_NAME {
+        decode_topic::<PoseWithCovarianceStamped>(bag, topic)?.into_iter().map(|(_, _, m)| (m.header, m.pose.pose)).collect()
+    } else if ty == Odometry::TYPE_NAME {
+        decode_topic::<Odometry>(bag, topic)?.into_iter().map(|(_, _, m)| (m.header, m.pose.pose)).collect()
+    } else {
+        return Err(BagError::Message {
+            topic: topic.to_string(),
+            index: 0,
+            t_s: 0.0,
+            reason: format!("ground truth of type {ty} (expected geometry_msgs/PoseStamped, PoseWithCovarianceStamped or nav_msgs/Odometry)"),
+        });
+    })
+}
 
+/// The `calibration.csv` and `fingerprints.csv` attachments into `s`,
+/// each listed in `report.attachments`.
+fn read_csv_attachments(bag: &Bag, s: &mut Scenario, report: &mut BagReport) -> Result<()> {
     // Calibration and survey files have no ROS message: `convert` carries
     // them as MCAP attachments, read back through the CSV reader so they
     // get the same validation and error messages.
     let wanted = ["calibration.csv", "fingerprints.csv"];
-    if wanted.iter().any(|n| bag.attachment(n).is_some()) {
-        let dir = tempfile::tempdir().map_err(|source| BagError::Io { path: std::env::temp_dir(), source })?;
-        let mut io_report = beaconloc_io::LoadReport::default();
-        for name in wanted {
-            let Some(data) = bag.attachment(name) else { continue };
-            let p = dir.path().join(name);
-            std::fs::write(&p, data).map_err(|source| BagError::Io { path: p.clone(), source })?;
-            if name == "calibration.csv" {
-                s.calibration = beaconloc_io::read_calibration(&p, &s.beacons, &mut io_report)?;
-            } else {
-                s.fingerprints = beaconloc_io::read_fingerprints(&p, &s.beacons, &mut io_report)?;
-            }
-            report.attachments.push(name.to_string());
+    if !wanted.iter().any(|n| bag.attachment(n).is_some()) {
+        return Ok(());
+    }
+    let dir = tempfile::tempdir().map_err(|source| BagError::Io { path: std::env::temp_dir(), source })?;
+    let mut io_report = beaconloc_io::LoadReport::default();
+    for name in wanted {
+        let Some(data) = bag.attachment(name) else { continue };
+        let p = dir.path().join(name);
+        std::fs::write(&p, data).map_err(|source| BagError::Io { path: p.clone(), source })?;
+        if name == "calibration.csv" {
+            s.calibration = beaconloc_io::read_calibration(&p, &s.beacons, &mut io_report)?;
+        } else {
+            s.fingerprints = beaconloc_io::read_fingerprints(&p, &s.beacons, &mut io_report)?;
         }
+        report.attachments.push(name.to_string());
     }
-    let meta = bag.attachment(beaconloc_io::META_FILE).map(|d| d.to_vec());
-    if meta.is_some() {
-        report.attachments.push(beaconloc_io::META_FILE.to_string());
-    }
-    Ok((s, report, meta))
+    Ok(())
 }
 
 /// The laser sweeps on `topics.scan`, each with its laser's mount from
