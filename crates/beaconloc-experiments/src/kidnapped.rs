@@ -21,7 +21,7 @@
 //! start. Plots of the error over time with the kidnapping marked.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, LikelihoodField, LikelihoodFieldConfig};
@@ -638,8 +638,32 @@ fn error_chart(title: String, runs: &[(Run, Recovery)], t_event: Option<f64>, t_
 /// recovery-time CDF, and `report.md`.
 pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
     report::create_dir(dir)?;
-    let mut files = Vec::new();
+    let mut files = write_csvs(r, dir)?;
+    files.extend(write_error_plot(r, dir)?);
+    files.extend(write_cdf_plot(r, dir)?);
+    let md_path = dir.join("report.md");
+    report::write_file(&md_path, report_md(r).as_bytes())?;
+    files.push(md_path);
+    Ok(Outcome { name: Kidnapped::NAME, title: Kidnapped::TITLE, headline: headline(r), files })
+}
 
+/// The twin-room trials of the first seed (one per destination), the ones
+/// plotted and dumped in full.
+fn first_seed_twins(r: &Kidnapped) -> impl Iterator<Item = &TrialResult> {
+    r.trials.iter().filter(|t| t.seed == r.seed && t.building == "kidnap-twins")
+}
+
+/// `trials.csv`, `global.csv` and `errors_first_seed.csv`, in that order.
+fn write_csvs(r: &Kidnapped, dir: &Path) -> Result<Vec<PathBuf>> {
+    Ok(vec![
+        trials_csv(r).write(&dir.join("trials.csv"))?,
+        global_csv(r).write(&dir.join("global.csv"))?,
+        errors_csv(r).write(&dir.join("errors_first_seed.csv"))?,
+    ])
+}
+
+/// Per kidnap trial and method: whether and how fast it recovered.
+fn trials_csv(r: &Kidnapped) -> Csv {
     let mut t = Csv::new(&["building", "seed", "destination", "t_kidnap", "method", "recovered", "time_to_recover_s", "error_after_m", "reinits", "estimates"]);
     for tr in &r.trials {
         for (run, rec) in &tr.runs {
@@ -657,7 +681,11 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
             ]);
         }
     }
-    files.push(t.write(&dir.join("trials.csv"))?);
+    t
+}
+
+/// Per global-localization drive and method: whether and how fast it converged.
+fn global_csv(r: &Kidnapped) -> Csv {
     let mut g = Csv::new(&["seed", "method", "converged", "time_to_converge_s", "error_after_m"]);
     for gr in &r.global {
         for (run, rec) in &gr.runs {
@@ -670,34 +698,49 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
             ]);
         }
     }
-    files.push(g.write(&dir.join("global.csv"))?);
+    g
+}
+
+/// Every error over time of the first seed's twin-room trials.
+fn errors_csv(r: &Kidnapped) -> Csv {
     let mut e = Csv::new(&["seed", "destination", "method", "t", "error_m"]);
-    for tr in r.trials.iter().filter(|t| t.seed == r.seed && t.building == "kidnap-twins") {
+    for tr in first_seed_twins(r) {
         for (run, _) in &tr.runs {
             for &(time, err) in &run.errors {
                 e.row(vec![tr.seed.to_string(), tr.destination.name().into(), run.method.key().into(), num(time), num(err)]);
             }
         }
     }
-    files.push(e.write(&dir.join("errors_first_seed.csv"))?);
+    e
+}
 
+/// The time of the last error of any of `runs`.
+fn last_error_t(runs: &[(Run, Recovery)]) -> f64 {
+    runs.iter().flat_map(|(run, _)| run.errors.last().map(|e| e.0)).fold(0.0, f64::max)
+}
+
+/// The error over time of the first seed's kidnappings and of the first
+/// global localization, one panel each (`error_over_time`).
+fn write_error_plot(r: &Kidnapped, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut panels = Vec::new();
-    for tr in r.trials.iter().filter(|t| t.seed == r.seed && t.building == "kidnap-twins") {
-        let t_end = tr.runs.iter().flat_map(|(run, _)| run.errors.last().map(|e| e.0)).fold(0.0, f64::max);
+    for tr in first_seed_twins(r) {
         panels.push(error_chart(
             format!("Kidnapped to the {} in room 2 (seed {})", tr.destination.name(), tr.seed),
             &tr.runs,
             Some(tr.t_kidnap_s),
-            t_end,
+            last_error_t(&tr.runs),
         ));
     }
     if let Some(gr) = r.global.first() {
-        let t_end = gr.runs.iter().flat_map(|(run, _)| run.errors.last().map(|e| e.0)).fold(0.0, f64::max);
-        panels.push(error_chart(format!("Global localization, unknown start (seed {})", gr.seed), &gr.runs, None, t_end));
+        panels.push(error_chart(format!("Global localization, unknown start (seed {})", gr.seed), &gr.runs, None, last_error_t(&gr.runs)));
     }
-    files.extend(plot::save(&Figure { width: 1400, height: 500 * panels.len() as u32, cols: 1, panels }, dir, "error_over_time")?);
+    plot::save(&Figure { width: 1400, height: 500 * panels.len() as u32, cols: 1, panels }, dir, "error_over_time")
+}
 
-    let mut cdf_series = Vec::new();
+/// Per method, the step curve of the fraction of twin-room trials
+/// recovered within t, and the longest time to recover (at least 10 s).
+fn recovery_steps(r: &Kidnapped) -> (Vec<(MethodKey, Vec<(f64, f64)>)>, f64) {
+    let mut steps = Vec::new();
     let mut max_t: f64 = 10.0;
     for (i, m) in MethodKey::ALL.into_iter().enumerate() {
         let twins = r.trials.iter().filter(|t| t.building == "kidnap-twins");
@@ -710,9 +753,16 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
             pts.push((tt, (k + 1) as f64 / n));
             max_t = max_t.max(tt);
         }
-        cdf_series.push((m, pts));
+        steps.push((m, pts));
     }
-    let series: Vec<Series> = cdf_series
+    (steps, max_t)
+}
+
+/// The recovery-time CDF per method, each curve carried on to the right
+/// edge at its final fraction (`recovery_cdf`).
+fn write_cdf_plot(r: &Kidnapped, dir: &Path) -> Result<Vec<PathBuf>> {
+    let (steps, max_t) = recovery_steps(r);
+    let series: Vec<Series> = steps
         .into_iter()
         .map(|(m, mut pts)| {
             let last = pts.last().map(|p| p.1).unwrap_or(0.0);
@@ -729,8 +779,12 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
         series,
         legend: Legend::LowerRight,
     };
-    files.extend(plot::save(&Figure::single(cdf, 1200, 700), dir, "recovery_cdf")?);
+    plot::save(&Figure::single(cdf, 1200, 700), dir, "recovery_cdf")
+}
 
+/// `report.md`: the setup, the recovery tables, global localization, the
+/// false re-initializations and the figures.
+fn report_md(r: &Kidnapped) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# {}\n", Kidnapped::TITLE);
     let _ = writeln!(
@@ -738,30 +792,56 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
         "Made by `beaconloc experiment kidnapped --seed {}`. The `kidnap-twins` building: two identical furnished 6 x 5 m rooms off a corridor, three beacons per room, the thesis robot's URG-04LX laser (240 degrees, 4 m) at 5 Hz. The robot tours room 1 and is carried into room 2 (no odometry of it), to the same spot and heading or to a random free pose, then tours room 2. Recovered: the error fell below {RECOVERED_M} m and stayed there to the end (at least {MIN_HOLD_S} s). Medians count failures as infinitely slow (`-`: half or more failed).\n",
         r.seed
     );
-    let header = ["method", "trials", "recovered", "median time to recover [s]", "median over successes [s]", "error after [m]"];
-    let row = |s: Summary| {
-        vec![
-            s.method.name().to_string(),
-            s.n.to_string(),
-            format!("{} ({:.0} %)", s.recovered, 100.0 * s.rate()),
-            opt(s.median_s, 1),
-            opt(s.median_success_s, 1),
-            opt(s.error_after_m, 3),
-        ]
-    };
+    md_kidnap_tables(&mut md, r);
+    md_fused_vs_augmented(&mut md, r);
+    md_room_row(&mut md, r);
+    md_global(&mut md, r);
+    md_false_reinits(&mut md, r);
+    let _ = writeln!(md, "{}", report::md_figure("error_over_time", "Error over time for the first seed; the kidnapping is the red dashed line."));
+    let _ = writeln!(md, "{}", report::md_figure("recovery_cdf", "Fraction of trials recovered within a time after the kidnapping."));
+    md
+}
+
+/// The columns of a recovery table, one row per [`summary_row`].
+const SUMMARY_HEADER: [&str; 6] = ["method", "trials", "recovered", "median time to recover [s]", "median over successes [s]", "error after [m]"];
+
+/// A [`Summary`] as a table row.
+fn summary_row(s: Summary) -> Vec<String> {
+    vec![
+        s.method.name().to_string(),
+        s.n.to_string(),
+        format!("{} ({:.0} %)", s.recovered, 100.0 * s.rate()),
+        opt(s.median_s, 1),
+        opt(s.median_success_s, 1),
+        opt(s.error_after_m, 3),
+    ]
+}
+
+/// The twin-room recovery tables: all trials, then per destination.
+fn md_kidnap_tables(md: &mut String, r: &Kidnapped) {
     for (title, dest) in [("All kidnap trials", None), ("Same spot and heading", Some(Destination::SameSpot)), ("Elsewhere in room 2", Some(Destination::Elsewhere))] {
         let _ = writeln!(md, "## {title}\n");
-        let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.summary(m, dest))).collect();
-        let _ = writeln!(md, "{}", md_table(&header, &rows));
+        let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| summary_row(r.summary(m, dest))).collect();
+        let _ = writeln!(md, "{}", md_table(&SUMMARY_HEADER, &rows));
     }
+}
+
+/// How many times faster the fused filter recovers than laser-only
+/// augmented MCL, by median over all twin-room trials.
+fn speedup(r: &Kidnapped) -> String {
     let fused = r.summary(MethodKey::Fused, None);
     let aug = r.summary(MethodKey::AmclRecovery, None);
-    let speedup = match (fused.median_s, aug.median_s) {
+    match (fused.median_s, aug.median_s) {
         (Some(f), Some(a)) if f > 0.0 => format!("{:.1}x", a / f),
         (Some(_), None) => "unbounded (laser-only augmented MCL recovered in fewer than half the trials)".into(),
         _ => "-".into(),
-    };
-    let _ = writeln!(md, "Fused vs laser-only augmented MCL, median time to recover over all trials: {speedup}.");
+    }
+}
+
+/// The fused filter against augmented MCL: the speed-up over all trials and
+/// the medians over the trials both recovered from.
+fn md_fused_vs_augmented(md: &mut String, r: &Kidnapped) {
+    let _ = writeln!(md, "Fused vs laser-only augmented MCL, median time to recover over all trials: {}.", speedup(r));
     let (n_both, pf, pa) = r.paired(MethodKey::Fused, MethodKey::AmclRecovery);
     let _ = writeln!(
         md,
@@ -769,17 +849,30 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
         opt(pf, 1),
         opt(pa, 1)
     );
-    if r.trials.iter().any(|t| t.building == "room-row") {
-        let _ = writeln!(
-            md,
-            "## Four look-alike rooms (`room-row`)\n\nThe robot tours rooms 1 and 2 and is carried from room 2 to room 4 (t = 240 s), to the same spot or a random free pose there.\n"
-        );
-        let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.summary_in("room-row", m, None))).collect();
-        let _ = writeln!(md, "{}", md_table(&header, &rows));
+}
+
+/// The `room-row` recovery table, if those trials were run.
+fn md_room_row(md: &mut String, r: &Kidnapped) {
+    if !r.trials.iter().any(|t| t.building == "room-row") {
+        return;
     }
+    let _ = writeln!(
+        md,
+        "## Four look-alike rooms (`room-row`)\n\nThe robot tours rooms 1 and 2 and is carried from room 2 to room 4 (t = 240 s), to the same spot or a random free pose there.\n"
+    );
+    let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| summary_row(r.summary_in("room-row", m, None))).collect();
+    let _ = writeln!(md, "{}", md_table(&SUMMARY_HEADER, &rows));
+}
+
+/// The global-localization table.
+fn md_global(md: &mut String, r: &Kidnapped) {
     let _ = writeln!(md, "## Global localization from an unknown start\n");
-    let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| row(r.global_summary(m))).collect();
+    let rows: Vec<Vec<String>> = MethodKey::ALL.iter().map(|&m| summary_row(r.global_summary(m))).collect();
     let _ = writeln!(md, "{}", md_table(&["method", "drives", "converged", "median time [s]", "median over successes [s]", "error after [m]"], &rows));
+}
+
+/// The false re-initializations on the normal drives.
+fn md_false_reinits(md: &mut String, r: &Kidnapped) {
     let _ = writeln!(md, "## Re-initializations during normal driving (no kidnapping: every one is false)\n");
     let rows: Vec<Vec<String>> = r
         .false_reinits
@@ -787,18 +880,18 @@ pub fn write(r: &Kidnapped, dir: &Path) -> Result<Outcome> {
         .map(|f| vec![f.method.name().to_string(), f.count.to_string(), fixed(f.hours, 2), fixed(r.false_per_hour(f.method), 2), fixed(f.mean_error_m, 3)])
         .collect();
     let _ = writeln!(md, "{}", md_table(&["method", "re-initializations", "hours driven", "per hour", "mean error [m]"], &rows));
-    let _ = writeln!(md, "{}", report::md_figure("error_over_time", "Error over time for the first seed; the kidnapping is the red dashed line."));
-    let _ = writeln!(md, "{}", report::md_figure("recovery_cdf", "Fraction of trials recovered within a time after the kidnapping."));
-    let md_path = dir.join("report.md");
-    report::write_file(&md_path, md.as_bytes())?;
-    files.push(md_path);
+}
 
-    let headline = vec![
+/// The summary lines: the fused filter's recoveries, its speed against
+/// augmented MCL, and its false re-initializations.
+fn headline(r: &Kidnapped) -> Vec<(String, String)> {
+    let fused = r.summary(MethodKey::Fused, None);
+    let aug = r.summary(MethodKey::AmclRecovery, None);
+    vec![
         ("fused recovered".to_string(), format!("{} of {} trials", fused.recovered, fused.n)),
-        ("median time to recover, fused / laser augmented MCL".to_string(), format!("{} s / {} s ({speedup})", opt(fused.median_s, 1), opt(aug.median_s, 1))),
+        ("median time to recover, fused / laser augmented MCL".to_string(), format!("{} s / {} s ({})", opt(fused.median_s, 1), opt(aug.median_s, 1), speedup(r))),
         ("false re-initializations per hour, fused".to_string(), fixed(r.false_per_hour(MethodKey::Fused), 2)),
-    ];
-    Ok(Outcome { name: Kidnapped::NAME, title: Kidnapped::TITLE, headline, files })
+    ]
 }
 
 /// The experiment in the registry.
