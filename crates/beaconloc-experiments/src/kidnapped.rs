@@ -737,33 +737,30 @@ fn write_error_plot(r: &Kidnapped, dir: &Path) -> Result<Vec<PathBuf>> {
     plot::save(&Figure { width: 1400, height: 500 * panels.len() as u32, cols: 1, panels }, dir, "error_over_time")
 }
 
-/// Per method, the step curve of the fraction of twin-room trials
-/// recovered within t, and the longest time to recover (at least 10 s).
-fn recovery_steps(r: &Kidnapped) -> (Vec<(MethodKey, Vec<(f64, f64)>)>, f64) {
-    let mut steps = Vec::new();
-    let mut max_t: f64 = 10.0;
-    for (i, m) in MethodKey::ALL.into_iter().enumerate() {
-        let twins = r.trials.iter().filter(|t| t.building == "kidnap-twins");
-        let mut times: Vec<f64> = twins.clone().filter_map(|t| t.runs[i].1.time_to_recover_s).collect();
-        times.sort_by(f64::total_cmp);
-        let n = twins.count().max(1) as f64;
-        let mut pts = vec![(0.0, 0.0)];
-        for (k, &tt) in times.iter().enumerate() {
-            pts.push((tt, k as f64 / n));
-            pts.push((tt, (k + 1) as f64 / n));
-            max_t = max_t.max(tt);
-        }
-        steps.push((m, pts));
+/// The step curve of the fraction of twin-room trials that the method at
+/// `i` of [`MethodKey::ALL`] recovered from within t.
+fn recovery_steps(r: &Kidnapped, i: usize) -> Vec<(f64, f64)> {
+    let twins = r.trials.iter().filter(|t| t.building == "kidnap-twins");
+    let mut times: Vec<f64> = twins.clone().filter_map(|t| t.runs[i].1.time_to_recover_s).collect();
+    times.sort_by(f64::total_cmp);
+    let n = twins.count().max(1) as f64;
+    let mut pts = vec![(0.0, 0.0)];
+    for (k, &tt) in times.iter().enumerate() {
+        pts.push((tt, k as f64 / n));
+        pts.push((tt, (k + 1) as f64 / n));
     }
-    (steps, max_t)
+    pts
 }
 
 /// The recovery-time CDF per method, each curve carried on to the right
-/// edge at its final fraction (`recovery_cdf`).
+/// edge (the longest time to recover, at least 10 s) at its final fraction
+/// (`recovery_cdf`).
 fn write_cdf_plot(r: &Kidnapped, dir: &Path) -> Result<Vec<PathBuf>> {
-    let (steps, max_t) = recovery_steps(r);
-    let series: Vec<Series> = steps
+    let steps: Vec<Vec<(f64, f64)>> = (0..MethodKey::ALL.len()).map(|i| recovery_steps(r, i)).collect();
+    let max_t = steps.iter().flatten().map(|p| p.0).fold(10.0, f64::max);
+    let series: Vec<Series> = MethodKey::ALL
         .into_iter()
+        .zip(steps)
         .map(|(m, mut pts)| {
             let last = pts.last().map(|p| p.1).unwrap_or(0.0);
             pts.push((max_t * 1.05, last));
