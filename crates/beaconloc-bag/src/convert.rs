@@ -388,7 +388,7 @@ pub fn beacon_map(beacons: &[Beacon], frame_id: &str, stamp: Time) -> BeaconMap 
                 has_z: b.z_m.is_some(),
                 has_model: b.model.is_some(),
                 rssi_at_1m: b.model.map_or(0.0, |m| m.rssi_at_1m_dbm),
-                path_loss_exponent: b.model.map_or(0.0, |m| m.exponent),
+                path_loss_exponent: b.model.map_or(0.0, |m| m.path_loss_exponent),
             })
             .collect(),
     }

@@ -149,7 +149,7 @@ fn we_read_bags_written_by_rosbags_and_mcap_ros2() {
         assert_eq!(s.beacons[1].z_m, Some(1.25), "{name}");
         assert_eq!(s.beacons[0].z_m, None, "{name}");
         let m = s.beacons[2].model.unwrap();
-        assert_eq!((m.rssi_at_1m_dbm, m.exponent), (-61.0, 1.8), "{name}");
+        assert_eq!((m.rssi_at_1m_dbm, m.path_loss_exponent), (-61.0, 1.8), "{name}");
         assert!(s.beacons[1].model.is_none(), "{name}");
 
         // The unknown tag Z is a counted skip.

@@ -187,13 +187,13 @@ fn rssi_chart(r: &RssiDistance, (d0, d1): (f64, f64)) -> Chart {
         Series::unlabelled(colors::BLACK, Style::Dots(4, 1.0), r.at.iter().map(|a| (a.distance_m, a.summary.mean)).collect()),
         Series::new("true model", colors::GREY, Style::Dashed(2), curve(|d| r.true_model.rssi_at(d), d0, d1)),
         Series::new(
-            format!("least squares: A = {:.1} dBm, n = {:.2}", r.least_squares.model.rssi_at_1m_dbm, r.least_squares.model.exponent),
+            format!("least squares: A = {:.1} dBm, n = {:.2}", r.least_squares.model.rssi_at_1m_dbm, r.least_squares.model.path_loss_exponent),
             colors::BLUE,
             Style::Line(3),
             curve(|d| r.least_squares.model.rssi_at(d), d0, d1),
         ),
         Series::new(
-            format!("two-point: A = {:.1} dBm, n = {:.2}", r.two_point.model.rssi_at_1m_dbm, r.two_point.model.exponent),
+            format!("two-point: A = {:.1} dBm, n = {:.2}", r.two_point.model.rssi_at_1m_dbm, r.two_point.model.path_loss_exponent),
             colors::ORANGE,
             Style::Dashed(3),
             curve(|d| r.two_point.model.rssi_at(d), d0, d1),
@@ -249,7 +249,7 @@ fn report_md(r: &RssiDistance, (d0, d1): (f64, f64)) -> String {
         d0,
         d1,
         r.true_model.rssi_at_1m_dbm,
-        r.true_model.exponent
+        r.true_model.path_loss_exponent
     );
     md_fits(&mut md, r);
     md_flat_region(&mut md, r, (d0, d1));
@@ -270,9 +270,9 @@ fn md_fits(md: &mut String, r: &RssiDistance) {
         rows.push(vec![
             name.to_string(),
             fixed(f.model.rssi_at_1m_dbm, 3),
-            fixed(f.model.exponent, 4),
+            fixed(f.model.path_loss_exponent, 4),
             fixed(-f.model.rssi_at_1m_dbm, 3),
-            fixed(10.0 * f.model.exponent, 3),
+            fixed(10.0 * f.model.path_loss_exponent, 3),
             fixed(f.residual_sigma_db, 3),
             format!("{} / {}", f.n_used, f.n_rejected),
             if f.conditioning.ok { "ok".to_string() } else { f.conditioning.reasons.join("; ") },
@@ -317,7 +317,7 @@ fn md_flat_region(md: &mut String, r: &RssiDistance, (d0, d1): (f64, f64)) {
     let _ = writeln!(
         md,
         "The thesis found the curve nearly flat (within 10 dBm) above about 2 m, so ranging there is poor. The simulated beacon follows its log-distance model exactly, which falls 10 n = {:.1} dB per decade of distance, so it is flat only per metre, not in total: the thesis's real corridor was flatter beyond 2 m than its own fitted model (the same n) says.\n",
-        10.0 * r.true_model.exponent
+        10.0 * r.true_model.path_loss_exponent
     );
 }
 
@@ -347,8 +347,8 @@ fn headline(r: &RssiDistance, (d0, d1): (f64, f64)) -> Vec<(String, String)> {
     let ls = &r.least_squares.model;
     let tp = &r.two_point.model;
     vec![
-        ("least squares".into(), format!("A = {:.2} dBm, n = {:.3} (true {:.2}, {:.3})", ls.rssi_at_1m_dbm, ls.exponent, r.true_model.rssi_at_1m_dbm, r.true_model.exponent)),
-        ("two-point".into(), format!("A = {:.2} dBm, n = {:.3}", tp.rssi_at_1m_dbm, tp.exponent)),
+        ("least squares".into(), format!("A = {:.2} dBm, n = {:.3} (true {:.2}, {:.3})", ls.rssi_at_1m_dbm, ls.path_loss_exponent, r.true_model.rssi_at_1m_dbm, r.true_model.path_loss_exponent)),
+        ("two-point".into(), format!("A = {:.2} dBm, n = {:.3}", tp.rssi_at_1m_dbm, tp.path_loss_exponent)),
         ("slope below / beyond 2 m".into(), format!("{:.2} / {:.2} dB/m", r.slope_near_db_per_m, r.slope_far_db_per_m)),
         ("mean RSSI change".into(), format!("{:.1} dB from {d0} to 2 m, {:.1} dB from 2 to {d1} m", r.drop_below_2m_db, r.drop_beyond_2m_db)),
     ]
@@ -380,13 +380,13 @@ mod tests {
         let r = compute(&cfg, 4).unwrap();
         let t = cfg.beacons[0].true_model;
         assert!((r.least_squares.model.rssi_at_1m_dbm - t.rssi_at_1m_dbm).abs() < 0.3, "{:?}", r.least_squares.model);
-        assert!((r.least_squares.model.exponent - t.exponent).abs() < 0.05, "{:?}", r.least_squares.model);
+        assert!((r.least_squares.model.path_loss_exponent - t.path_loss_exponent).abs() < 0.05, "{:?}", r.least_squares.model);
         // Log-distance: the slope at d is -10 n / (d ln 10); averaged over
         // 2-20 m it is far smaller than over 0.5-2 m.
         assert!(r.slope_near_db_per_m < 3.0 * r.slope_far_db_per_m, "{} vs {}", r.slope_near_db_per_m, r.slope_far_db_per_m);
         assert!(r.slope_far_db_per_m < 0.0);
         // The model's own drop from 2 to 20 m is 10 n dB.
-        assert!((r.drop_beyond_2m_db - 10.0 * t.exponent).abs() < 1.0, "{}", r.drop_beyond_2m_db);
+        assert!((r.drop_beyond_2m_db - 10.0 * t.path_loss_exponent).abs() < 1.0, "{}", r.drop_beyond_2m_db);
         // Sensitivity grows linearly with distance.
         let s1 = r.at.iter().find(|a| a.distance_m == 1.0).unwrap().sensitivity_m_per_db;
         let s10 = r.at.iter().find(|a| a.distance_m == 10.0).unwrap().sensitivity_m_per_db;

@@ -216,7 +216,7 @@ pub fn write(r: &Localization, spread: Option<&SeedSpread>, dir: &Path) -> Resul
 fn write_csvs(r: &Localization, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut b = Csv::new(&["id", "x", "y", "true_rssi_at_1m", "true_exponent", "fitted_rssi_at_1m", "fitted_exponent", "fitted_from"]);
     for ((id, p), (t, f, src)) in r.beacons.iter().zip(&r.models) {
-        b.row(vec![id.clone(), num(p.x), num(p.y), num(t.rssi_at_1m_dbm), num(t.exponent), num(f.rssi_at_1m_dbm), num(f.exponent), src.to_string()]);
+        b.row(vec![id.clone(), num(p.x), num(p.y), num(t.rssi_at_1m_dbm), num(t.path_loss_exponent), num(f.rssi_at_1m_dbm), num(f.path_loss_exponent), src.to_string()]);
     }
     let mut tr = Csv::new(&["t", "x", "y"]);
     for &(t, x, y) in &r.truth {
@@ -397,12 +397,12 @@ fn md_models(md: &mut String, r: &Localization) -> Result<()> {
         .iter()
         .zip(&r.models)
         .map(|((id, _), (t, f, src))| {
-            vec![id.clone(), format!("{:.2} / {:.3}", t.rssi_at_1m_dbm, t.exponent), format!("{:.2} / {:.3}", f.rssi_at_1m_dbm, f.exponent), src.to_string()]
+            vec![id.clone(), format!("{:.2} / {:.3}", t.rssi_at_1m_dbm, t.path_loss_exponent), format!("{:.2} / {:.3}", f.rssi_at_1m_dbm, f.path_loss_exponent), src.to_string()]
         })
         .collect();
     md.push_str(&md_table(&["beacon", "true A [dBm] / n", "fitted A [dBm] / n", "fitted from"], &rows));
     let h = hand_tuned()?;
-    let _ = writeln!(md, "\nHand-tuned (a = 50, b = 50): A = {} dBm, n = {} for every beacon.\n", h.rssi_at_1m_dbm, h.exponent);
+    let _ = writeln!(md, "\nHand-tuned (a = 50, b = 50): A = {} dBm, n = {} for every beacon.\n", h.rssi_at_1m_dbm, h.path_loss_exponent);
     Ok(())
 }
 

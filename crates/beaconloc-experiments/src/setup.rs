@@ -23,7 +23,7 @@ pub fn corridor_config() -> SimConfig {
 /// (std = `radio.sigma_db`, fits recover the true model).
 pub fn gaussian_corridor() -> SimConfig {
     let mut cfg = corridor_config();
-    cfg.beacons[0].true_model = beaconloc::PathLossModel { rssi_at_1m_dbm: -50.167, exponent: 2.848 };
+    cfg.beacons[0].true_model = beaconloc::PathLossModel { rssi_at_1m_dbm: -50.167, path_loss_exponent: 2.848 };
     cfg.radio.sigma_db = 1.5;
     cfg.radio.shadowing = sim::ShadowingConfig::default();
     cfg.radio.fading = sim::FadingConfig::default();

@@ -103,7 +103,7 @@ impl SimMeta {
                     y: b.beacon.position.y,
                     z: b.beacon.z_m,
                     rssi_at_1m: b.true_model.rssi_at_1m_dbm,
-                    path_loss_exponent: b.true_model.exponent,
+                    path_loss_exponent: b.true_model.path_loss_exponent,
                 })
                 .collect(),
         }

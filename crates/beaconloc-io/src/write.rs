@@ -210,11 +210,11 @@ fn prepare_beacons(path: &Path, beacons: &[Beacon]) -> Result<Prepared> {
             if has_model {
                 match b.model {
                     Some(m) => {
-                        if let Err(e) = PathLossModel::new(m.rssi_at_1m_dbm, m.exponent) {
+                        if let Err(e) = PathLossModel::new(m.rssi_at_1m_dbm, m.path_loss_exponent) {
                             return Err(w.refuse("path_loss_exponent", format!("an invalid model: {e}")));
                         }
                         row.push(w.num("rssi_at_1m", m.rssi_at_1m_dbm)?);
-                        row.push(w.num("path_loss_exponent", m.exponent)?);
+                        row.push(w.num("path_loss_exponent", m.path_loss_exponent)?);
                     }
                     None => row.extend([String::new(), String::new()]),
                 }

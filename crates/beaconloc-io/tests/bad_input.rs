@@ -231,7 +231,7 @@ fn both_model_fields_empty_means_uncalibrated() {
     let dir = folder(&[("beacons.csv", "id,x,y,z,rssi_at_1m,path_loss_exponent\nA,0,0,,-59,2\nB,1,0,2.5,,\n")]);
     let b = read_beacons(dir.path()).expect("valid");
     let m = b[0].model.expect("A is calibrated");
-    assert_eq!((m.rssi_at_1m_dbm, m.exponent), (-59.0, 2.0));
+    assert_eq!((m.rssi_at_1m_dbm, m.path_loss_exponent), (-59.0, 2.0));
     assert_eq!(b[0].z_m, None);
     assert_eq!(b[1].model, None);
     assert_eq!(b[1].z_m, Some(2.5));
@@ -286,7 +286,7 @@ fn columns_in_another_order_are_read_by_name() {
     let b = &s.beacons[0];
     assert_eq!((b.id.0.as_str(), b.position.x, b.position.y), ("A", 1.0, 3.0));
     let m = b.model.expect("model");
-    assert_eq!((m.rssi_at_1m_dbm, m.exponent), (-61.0, 2.5));
+    assert_eq!((m.rssi_at_1m_dbm, m.path_loss_exponent), (-61.0, 2.5));
     assert_eq!((s.rssi[0].t_s, s.rssi[0].rssi_dbm), (0.25, -70.0));
     let o = s.odom[0];
     assert_eq!((o.t_s, o.pose_in_odom.x, o.pose_in_odom.y, o.pose_in_odom.theta), (1.0, 3.0, 2.0, 0.5));

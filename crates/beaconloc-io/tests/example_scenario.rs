@@ -27,7 +27,7 @@ fn example_scenario_has_the_documented_row_counts() {
     let ids: Vec<&str> = s.beacons.iter().map(|b| b.id.0.as_str()).collect();
     assert_eq!(ids, ["A", "B", "C"]);
     let a = s.beacons[0].model.expect("beacon A has a fitted model");
-    assert_eq!((a.rssi_at_1m_dbm, a.exponent), (-60.787, 2.2236));
+    assert_eq!((a.rssi_at_1m_dbm, a.path_loss_exponent), (-60.787, 2.2236));
     assert!(s.rssi.windows(2).all(|w| w[0].t_s <= w[1].t_s));
     assert!(s.truth.iter().all(|t| t.theta_rad.is_some()));
 

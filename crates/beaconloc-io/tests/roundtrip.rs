@@ -220,7 +220,7 @@ fn writer_refuses_what_the_reader_would_reject() {
         assert!(e.to_string().contains(needle), "`{e}` lacks `{needle}`");
     }
     let mut b = Beacon::new("A", 0.0, 0.0);
-    b.model = Some(PathLossModel { rssi_at_1m_dbm: -59.0, exponent: -2.0 });
+    b.model = Some(PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: -2.0 });
     let e = write_beacons(&path, &[b]).unwrap_err();
     assert!(e.to_string().contains("column `path_loss_exponent`"), "{e}");
     assert!(!path.exists(), "nothing was ever written");

@@ -30,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         settings.config.pf.seed
     );
     let m = settings.default_model;
-    println!("default model A = {} dBm, n = {}; group id {:?}", m.rssi_at_1m_dbm, m.exponent, settings.group_id);
+    println!("default model A = {} dBm, n = {}; group id {:?}", m.rssi_at_1m_dbm, m.path_loss_exponent, settings.group_id);
 
     let typo = PARAMS.replace("filter: kalman", "filter: kalmann");
     match NodeParams::from_yaml(&typo)?.validate() {

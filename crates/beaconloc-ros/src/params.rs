@@ -152,7 +152,7 @@ impl Default for NodeParams {
             group_id: 0,
             calibrate: Calibrate::PerBeacon.to_string(),
             rssi_at_1m: PathLossModel::DEFAULT.rssi_at_1m_dbm,
-            path_loss_exponent: PathLossModel::DEFAULT.exponent,
+            path_loss_exponent: PathLossModel::DEFAULT.path_loss_exponent,
             max_age_s: d.max_age_s,
             period_s: d.period_s,
             sigma_db: d.sigma_db,

@@ -32,7 +32,7 @@ proptest! {
         let truth = PathLossModel::new(a, n).unwrap();
         let fit = fit_least_squares(&survey(&truth, 3), 3.0).unwrap();
         prop_assert!((fit.model.rssi_at_1m_dbm - a).abs() < 1e-9);
-        prop_assert!((fit.model.exponent - n).abs() < 1e-9);
+        prop_assert!((fit.model.path_loss_exponent - n).abs() < 1e-9);
         prop_assert_eq!(fit.n_rejected, 0);
         prop_assert!(fit.residual_sigma_db < 1e-9);
         prop_assert!(fit.conditioning.ok, "{:?}", fit.conditioning);
@@ -44,7 +44,7 @@ proptest! {
         let truth = PathLossModel::new(a, n).unwrap();
         let fit = fit_two_point(&survey(&truth, 2)).unwrap();
         prop_assert!((fit.model.rssi_at_1m_dbm - a).abs() < 1e-9);
-        prop_assert!((fit.model.exponent - n).abs() < 1e-9);
+        prop_assert!((fit.model.path_loss_exponent - n).abs() < 1e-9);
         prop_assert!(fit.residual_sigma_db < 1e-9);
         prop_assert_eq!(fit.n_used, 4);
         // Eq. 2.8 written out, at a distance between the two points.
@@ -89,10 +89,10 @@ fn outlier_rejection_recovers_model_with_10_percent_shifted() {
         s[i].1 -= 25.0;
     }
     let plain = fit_least_squares(&s, f64::INFINITY).unwrap();
-    assert!((plain.model.exponent - 2.4).abs() > 0.02 || (plain.model.rssi_at_1m_dbm + 62.0).abs() > 0.5);
+    assert!((plain.model.path_loss_exponent - 2.4).abs() > 0.02 || (plain.model.rssi_at_1m_dbm + 62.0).abs() > 0.5);
     let fit = fit_least_squares(&s, 3.0).unwrap();
     assert_eq!(fit.n_rejected, shifted);
-    assert!((fit.model.exponent - 2.4).abs() < 1e-9, "{:?}", fit.model);
+    assert!((fit.model.path_loss_exponent - 2.4).abs() < 1e-9, "{:?}", fit.model);
     assert!((fit.model.rssi_at_1m_dbm + 62.0).abs() < 1e-9);
 }
 
@@ -106,7 +106,7 @@ fn outlier_rejection_with_noise_and_10_percent_outliers() {
     let fit = fit_least_squares(&s, 3.0).unwrap();
     assert!(fit.n_rejected >= s.len() / 10, "{}", fit.n_rejected);
     assert!(fit.n_rejected <= s.len() / 10 + 5, "{}", fit.n_rejected);
-    assert!((fit.model.exponent - 2.4).abs() < 3.0 * fit.std_err_exponent + 0.05, "{fit:?}");
+    assert!((fit.model.path_loss_exponent - 2.4).abs() < 3.0 * fit.std_err_exponent + 0.05, "{fit:?}");
     assert!((fit.model.rssi_at_1m_dbm + 62.0).abs() < 3.0 * fit.std_err_rssi_at_1m + 0.2, "{fit:?}");
 }
 
@@ -118,7 +118,7 @@ fn fitted_sigma_matches_noise() {
         let fit = fit_least_squares(&s, 3.0).unwrap();
         assert!((fit.residual_sigma_db / 3.0 - 1.0).abs() < 0.15, "seed {seed}: {}", fit.residual_sigma_db);
         // The standard errors are honest: truth within 3 of them.
-        assert!((fit.model.exponent - 2.0).abs() < 3.0 * fit.std_err_exponent, "seed {seed}");
+        assert!((fit.model.path_loss_exponent - 2.0).abs() < 3.0 * fit.std_err_exponent, "seed {seed}");
         assert!((fit.model.rssi_at_1m_dbm + 59.0).abs() < 3.0 * fit.std_err_rssi_at_1m, "seed {seed}");
         assert!(fit.conditioning.ok, "{:?}", fit.conditioning);
     }
@@ -128,7 +128,7 @@ fn fitted_sigma_matches_noise() {
 fn thesis_beacon_c_is_ill_conditioned() {
     // Table 5.1, curve fit: a = 68.215, b = 0.984.
     let c = PathLossModel::from_thesis_ab(68.215, 0.984).unwrap();
-    assert!((c.exponent - 0.0984).abs() < 1e-12);
+    assert!((c.path_loss_exponent - 0.0984).abs() < 1e-12);
     let fit = fit_least_squares(&with_noise(&survey(&c, 20), 2.0, 5), 3.0).unwrap();
     assert!(!fit.conditioning.ok);
     assert!(fit.conditioning.reasons.iter().any(|r| r.contains("exponent")), "{:?}", fit.conditioning);
@@ -149,7 +149,7 @@ fn conditioning_flags_few_distances_and_large_std_err() {
     let close: Vec<(f64, f64)> =
         [(1.0, 1.0), (1.05, -2.0), (1.1, 1.0)].iter().map(|&(d, e)| (d, truth.rssi_at(d) + e)).collect();
     let fit = fit_least_squares(&close, f64::INFINITY).unwrap();
-    assert!((1.0..=6.0).contains(&fit.model.exponent), "{fit:?}");
+    assert!((1.0..=6.0).contains(&fit.model.path_loss_exponent), "{fit:?}");
     assert!(fit.conditioning.reasons.iter().any(|r| r.contains("standard error")), "{:?}", fit.conditioning);
     // Two samples: no degrees of freedom.
     let fit = fit_least_squares(&[(1.0, -59.0), (2.0, -65.0)], 3.0).unwrap();
@@ -259,7 +259,7 @@ fn pooled_fit_and_grouping() {
     let groups = samples_by_beacon(&rows, 2).unwrap();
     assert_eq!(groups[0].len() + groups[1].len(), rows.len());
     let fit = fit_pooled(&groups, 3.0).unwrap();
-    assert!((fit.model.exponent - 2.0).abs() < 1e-9);
+    assert!((fit.model.path_loss_exponent - 2.0).abs() < 1e-9);
     assert!(samples_by_beacon(&rows, 1).is_err());
 }
 

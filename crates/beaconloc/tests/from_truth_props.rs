@@ -39,13 +39,13 @@ proptest! {
         for (b, &(a, n)) in beacons.iter().enumerate() {
             let m = fit.models[b].unwrap();
             prop_assert!((m.rssi_at_1m_dbm - (a + offsets[r0])).abs() < 1e-6, "beacon {}: {} vs {}", b, m.rssi_at_1m_dbm, a + offsets[r0]);
-            prop_assert!((m.exponent - n).abs() < 1e-6);
+            prop_assert!((m.path_loss_exponent - n).abs() < 1e-6);
         }
         for (k, &o) in offsets.iter().enumerate() {
             prop_assert!((fit.receiver_offsets_db[k] - (o - offsets[r0])).abs() < 1e-6);
         }
         if beacons.len() == 1 {
-            prop_assert!((fit.pooled.exponent - beacons[0].1).abs() < 1e-6);
+            prop_assert!((fit.pooled.path_loss_exponent - beacons[0].1).abs() < 1e-6);
         }
     }
 }

@@ -246,7 +246,7 @@ fn bench_danis(a: &BenchArgs) -> Result<()> {
             test.name,
             train.len(),
             fit.pooled.rssi_at_1m_dbm,
-            fit.pooled.exponent,
+            fit.pooled.path_loss_exponent,
             fit.pooled_residual_sigma_db,
             fit.residual_sigma_db
         );

@@ -142,11 +142,11 @@ fn from_calibration_csv(a: &CalibrateArgs, fit_name: &str) -> Result<()> {
                 Ok(f) => {
                     if a.json {
                         json.push(serde_json::json!({"beacon": name, "fit": fname, "rssi_at_1m": f.model.rssi_at_1m_dbm,
-                            "path_loss_exponent": f.model.exponent, "residual_sigma_db": f.residual_sigma_db,
+                            "path_loss_exponent": f.model.path_loss_exponent, "residual_sigma_db": f.residual_sigma_db,
                             "used": f.n_used, "rejected": f.n_rejected, "ok": f.conditioning.ok, "reasons": f.conditioning.reasons}));
                     } else {
                         writeln!(out, "{:<20} {:>5} {:<10} {:>10.2} {:>7.3} {:>9.2}  {}", name, f.n_used, fname,
-                            f.model.rssi_at_1m_dbm, f.model.exponent, f.residual_sigma_db, fit_label(f))?;
+                            f.model.rssi_at_1m_dbm, f.model.path_loss_exponent, f.residual_sigma_db, fit_label(f))?;
                     }
                 }
                 Err(e) => writeln!(out, "{name:<20} {fname}: no fit: {e}")?,
@@ -257,9 +257,9 @@ fn from_truth(a: &CalibrateArgs) -> Result<()> {
             continue;
         }
         updated[i].model = Some(m);
-        writeln!(out, "{:<20} {:>7} {:>10.2} {:>7.3}  {src}", b.id, fit.readings_per_beacon[i], m.rssi_at_1m_dbm, m.exponent)?;
+        writeln!(out, "{:<20} {:>7} {:>10.2} {:>7.3}  {src}", b.id, fit.readings_per_beacon[i], m.rssi_at_1m_dbm, m.path_loss_exponent)?;
     }
-    writeln!(out, "{:<20} {:>7} {:>10.2} {:>7.3}  residual sigma {:.2} dB (per beacon {:.2} dB)", "(pooled)", readings.len(), fit.pooled.rssi_at_1m_dbm, fit.pooled.exponent, fit.pooled_residual_sigma_db, fit.residual_sigma_db)?;
+    writeln!(out, "{:<20} {:>7} {:>10.2} {:>7.3}  residual sigma {:.2} dB (per beacon {:.2} dB)", "(pooled)", readings.len(), fit.pooled.rssi_at_1m_dbm, fit.pooled.path_loss_exponent, fit.pooled_residual_sigma_db, fit.residual_sigma_db)?;
     if receivers.len() > 1 {
         writeln!(out, "\nreceiver offsets (dB, relative to {}; a receiver's rssi_at_1m is the beacon's plus its offset):", receivers[fit.reference_receiver])?;
         for (r, name) in receivers.iter().enumerate() {
@@ -293,8 +293,8 @@ fn from_truth(a: &CalibrateArgs) -> Result<()> {
     if a.json {
         let v = serde_json::json!({
             "beacons": beacons.iter().enumerate().map(|(i, b)| serde_json::json!({"id": b.id.0, "readings": fit.readings_per_beacon[i],
-                "rssi_at_1m": fit.models[i].map(|m| m.rssi_at_1m_dbm), "path_loss_exponent": fit.models[i].map(|m| m.exponent)})).collect::<Vec<_>>(),
-            "pooled": {"rssi_at_1m": fit.pooled.rssi_at_1m_dbm, "path_loss_exponent": fit.pooled.exponent, "residual_sigma_db": fit.pooled_residual_sigma_db},
+                "rssi_at_1m": fit.models[i].map(|m| m.rssi_at_1m_dbm), "path_loss_exponent": fit.models[i].map(|m| m.path_loss_exponent)})).collect::<Vec<_>>(),
+            "pooled": {"rssi_at_1m": fit.pooled.rssi_at_1m_dbm, "path_loss_exponent": fit.pooled.path_loss_exponent, "residual_sigma_db": fit.pooled_residual_sigma_db},
             "residual_sigma_db": fit.residual_sigma_db,
             "receivers": receivers.iter().enumerate().map(|(r, n)| serde_json::json!({"receiver": n, "offset_db": fit.receiver_offsets_db[r], "readings": fit.readings_per_receiver[r]})).collect::<Vec<_>>(),
             "at_bounds": fit.at_bounds, "converged": fit.converged, "iterations": fit.iterations,

@@ -283,7 +283,7 @@ fn models(beacons: &[Beacon], tuning: &Tuning, s: Option<&Scenario>) -> Result<V
     let only = Scenario { beacons: beacons.to_vec(), ..Scenario::default() };
     let resolved = resolve_models(s.unwrap_or(&only), default, calibrate);
     for (b, (m, src)) in beacons.iter().zip(&resolved) {
-        eprintln!("beacon {}: rssi_at_1m = {:.2} dBm, n = {:.3} ({src})", b.id, m.rssi_at_1m_dbm, m.exponent);
+        eprintln!("beacon {}: rssi_at_1m = {:.2} dBm, n = {:.3} ({src})", b.id, m.rssi_at_1m_dbm, m.path_loss_exponent);
     }
     Ok(resolved.into_iter().map(|(m, _)| m).collect())
 }

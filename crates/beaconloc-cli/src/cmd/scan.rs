@@ -30,8 +30,8 @@ pub struct ScanArgs {
     #[arg(long, default_value_t = PathLossModel::DEFAULT.rssi_at_1m_dbm, allow_hyphen_values = true)]
     pub rssi_at_1m: f64,
     /// Path-loss exponent of that model.
-    #[arg(long, default_value_t = PathLossModel::DEFAULT.exponent)]
-    pub exponent: f64,
+    #[arg(long, visible_alias = "exponent", default_value_t = PathLossModel::DEFAULT.path_loss_exponent)]
+    pub path_loss_exponent: f64,
     /// Redraw every this many seconds.
     #[arg(long, default_value_t = 1.0)]
     pub interval: f64,
@@ -97,7 +97,7 @@ fn table(rows: &BTreeMap<String, Row>, now: Instant) -> String {
 pub fn run(a: ScanArgs) -> Result<()> {
     let cfg = a.scan.config(a.all)?;
     let spec = a.filter;
-    let default = PathLossModel::new(a.rssi_at_1m, a.exponent).map_err(|e| usage(format!("--rssi-at-1m / --exponent: {e}")))?;
+    let default = PathLossModel::new(a.rssi_at_1m, a.path_loss_exponent).map_err(|e| usage(format!("--rssi-at-1m / --path-loss-exponent: {e}")))?;
     if !(a.interval.is_finite() && a.interval > 0.0) {
         return Err(usage(format!("--interval {} must be > 0", a.interval)));
     }
@@ -182,7 +182,7 @@ mod tests {
         assert_eq!(model_for(Some(&ed), None, d).rssi_at_1m_dbm, -61.0);
         let tag = Frame::LocationTag(LocationTag::new(1, [0; 6]));
         assert_eq!(model_for(Some(&tag), None, d), d);
-        let b = Beacon { model: Some(PathLossModel { rssi_at_1m_dbm: -50.0, exponent: 3.0 }), ..Beacon::new("x", 0.0, 0.0) };
-        assert_eq!(model_for(Some(&ib), Some(&b), d).exponent, 3.0);
+        let b = Beacon { model: Some(PathLossModel { rssi_at_1m_dbm: -50.0, path_loss_exponent: 3.0 }), ..Beacon::new("x", 0.0, 0.0) };
+        assert_eq!(model_for(Some(&ib), Some(&b), d).path_loss_exponent, 3.0);
     }
 }

@@ -224,7 +224,7 @@ impl RssiLogNormal {
             hit: (1.0 - self.outlier_weight) / (s * (2.0 * std::f64::consts::PI).sqrt()),
             rand: self.outlier_weight / self.outlier_span_db,
             c: o.rssi_dbm - o.model.rssi_at_1m_dbm,
-            slope: 5.0 * o.model.exponent / std::f64::consts::LN_10,
+            slope: 5.0 * o.model.path_loss_exponent / std::f64::consts::LN_10,
         }
     }
 }
@@ -427,7 +427,7 @@ mod tests {
                 let (hi, lo) = (hit.max(rand), hit.min(rand));
                 hi + (lo - hi).exp().ln_1p()
             };
-            let de = 1e-11 * 5.0 * o.model.exponent / std::f64::consts::LN_10;
+            let de = 1e-11 * 5.0 * o.model.path_loss_exponent / std::f64::consts::LN_10;
             tol += 1e-10 + (e.abs() + de) * de / (s * s);
         }
         (ll, tol + 8.0 * f64::EPSILON * ll.abs())

@@ -29,7 +29,7 @@
 //! use beaconloc::{Beacon, PathLossModel, RssiSample};
 //!
 //! let beacons = vec![Beacon::new("A", 0.0, 0.0), Beacon::new("B", 5.0, 0.0), Beacon::new("C", 0.0, 5.0)];
-//! let model = PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 };
+//! let model = PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 };
 //! let cfg = LocateConfig::default();
 //! let method: Method = "trilat-gn".parse().unwrap();
 //! let mut loc = OnlineLocator::new(&beacons, &[model; 3], &[], method, &cfg, false).unwrap();
@@ -527,7 +527,7 @@ mod tests {
     }
 
     fn models(s: &Scenario) -> Vec<PathLossModel> {
-        vec![PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 }; s.beacons.len()]
+        vec![PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 }; s.beacons.len()]
     }
 
     /// A live source: samples as they come, and a wall clock that ticks
@@ -658,7 +658,7 @@ mod tests {
     #[test]
     fn wrong_model_count_and_no_beacons_are_errors() {
         let s = lab(1);
-        let one = [PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 }];
+        let one = [PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 }];
         assert!(OnlineLocator::new(&s.beacons, &one, &[], Method::ParticleFilter, &cfg(), false).is_err());
         assert!(OnlineLocator::new(&[], &[], &[], Method::ParticleFilter, &cfg(), false).is_err());
         // kNN without a radio map.

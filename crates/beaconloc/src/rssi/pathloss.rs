@@ -27,20 +27,20 @@ pub struct PathLossModel {
     /// RSSI at 1 m, dBm.
     pub rssi_at_1m_dbm: f64,
     /// Path-loss exponent n (free space: 2).
-    pub exponent: f64,
+    pub path_loss_exponent: f64,
 }
 
 impl PathLossModel {
     /// The model for a beacon without one (no beacons.csv model and no
     /// calibration): -59 dBm at 1 m, free-space exponent 2. The default of
     /// `beaconloc locate`, the ROS node and `beaconloc mcl --ble`.
-    pub const DEFAULT: PathLossModel = PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 };
+    pub const DEFAULT: PathLossModel = PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 };
 
     /// A validated model.
-    pub fn new(rssi_at_1m_dbm: f64, exponent: f64) -> Result<Self> {
+    pub fn new(rssi_at_1m_dbm: f64, path_loss_exponent: f64) -> Result<Self> {
         finite("rssi_at_1m", rssi_at_1m_dbm)?;
-        positive("path_loss_exponent", exponent)?;
-        Ok(Self { rssi_at_1m_dbm, exponent })
+        positive("path_loss_exponent", path_loss_exponent)?;
+        Ok(Self { rssi_at_1m_dbm, path_loss_exponent })
     }
 
     /// From the thesis's `(a, b)` parameters: `d = 10^((-rssi - a)/b)`.
@@ -51,26 +51,26 @@ impl PathLossModel {
     /// Expected RSSI at `range_m` (clamped to [`MIN_RANGE_M`]), dBm.
     #[inline]
     pub fn rssi_at(&self, range_m: f64) -> f64 {
-        self.rssi_at_1m_dbm - 10.0 * self.exponent * range_m.max(MIN_RANGE_M).log10()
+        self.rssi_at_1m_dbm - 10.0 * self.path_loss_exponent * range_m.max(MIN_RANGE_M).log10()
     }
 
     /// Expected RSSI from the squared range (saves a square root), dBm.
     #[inline]
     pub fn rssi_at_sq(&self, range_sq_m2: f64) -> f64 {
-        self.rssi_at_1m_dbm - 5.0 * self.exponent * range_sq_m2.max(MIN_RANGE_M * MIN_RANGE_M).log10()
+        self.rssi_at_1m_dbm - 5.0 * self.path_loss_exponent * range_sq_m2.max(MIN_RANGE_M * MIN_RANGE_M).log10()
     }
 
     /// Range that gives `rssi_dbm`, m (at least [`MIN_RANGE_M`]).
     #[inline]
     pub fn range_for(&self, rssi_dbm: f64) -> f64 {
-        10f64.powf((self.rssi_at_1m_dbm - rssi_dbm) / (10.0 * self.exponent)).max(MIN_RANGE_M)
+        10f64.powf((self.rssi_at_1m_dbm - rssi_dbm) / (10.0 * self.path_loss_exponent)).max(MIN_RANGE_M)
     }
 
     /// How many metres of range one dB of RSSI moves at `range_m`:
     /// `|dd/drssi| = d ln 10 / (10 n)`. Large values mean a few dB of
     /// noise become metres of error (the thesis's beacon C, n = 0.098).
     pub fn range_sensitivity_m_per_db(&self, range_m: f64) -> f64 {
-        range_m * std::f64::consts::LN_10 / (10.0 * self.exponent)
+        range_m * std::f64::consts::LN_10 / (10.0 * self.path_loss_exponent)
     }
 
     /// Standard deviation of the range implied by `sigma_db` of log-normal
@@ -87,7 +87,7 @@ mod tests {
     fn thesis_ab_conversion() {
         let m = PathLossModel::from_thesis_ab(50.167, 28.480).unwrap();
         assert_eq!(m.rssi_at_1m_dbm, -50.167);
-        assert!((m.exponent - 2.848).abs() < 1e-12);
+        assert!((m.path_loss_exponent - 2.848).abs() < 1e-12);
     }
     #[test]
     fn rejects_bad_parameters() {

@@ -142,7 +142,7 @@ impl SimConfig {
                 crate::error::finite("beacon z", z)?;
             }
             crate::error::finite("true_model.rssi_at_1m", b.true_model.rssi_at_1m_dbm)?;
-            positive("true_model.exponent", b.true_model.exponent)?;
+            positive("true_model.path_loss_exponent", b.true_model.path_loss_exponent)?;
         }
         for &d in &self.calibration_distances_m {
             positive("calibration distance", d)?;
@@ -563,7 +563,7 @@ mod tests {
             |c| c.radio.scan.window_s = 0.0,
             |c| c.odometry.errors.translation_scale = -1.0,
             |c| c.beacons.clear(),
-            |c| c.beacons[0].true_model.exponent = 0.0,
+            |c| c.beacons[0].true_model.path_loss_exponent = 0.0,
             |c| c.calibration_distances_m.push(0.0),
             |c| c.route.kidnaps.push(Kidnap { t_s: f64::NAN, to: Pose2::default() }),
             |c| c.route.speed_mps = 1e-9,
@@ -594,7 +594,7 @@ mod tests {
     fn long_run_seed(radio: RadioConfig, seed: u64) -> Vec<Vec<(f64, f64)>> {
         let mk = |id: &str, x: f64, y: f64, a: f64, n: f64| SimBeacon {
             beacon: Beacon::new(id, x, y),
-            true_model: PathLossModel { rssi_at_1m_dbm: a, exponent: n },
+            true_model: PathLossModel { rssi_at_1m_dbm: a, path_loss_exponent: n },
         };
         let cfg = SimConfig {
             beacons: vec![mk("a", 0.0, 30.0, -59.0, 2.0), mk("b", 2000.0, -20.0, -62.0, 2.3), mk("c", 4000.0, 5.0, -57.0, 1.8)],
@@ -704,7 +704,7 @@ mod tests {
         // Drive away and come back: the channel's mean at the start point is
         // the same both times, because shadowing is a function of position.
         let cfg = SimConfig {
-            beacons: vec![SimBeacon { beacon: Beacon::new("a", 0.0, 3.0), true_model: PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 } }],
+            beacons: vec![SimBeacon { beacon: Beacon::new("a", 0.0, 3.0), true_model: PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 } }],
             radio: RadioConfig { sigma_db: 0.0, ..shadowing_only(4.0, 1.0) },
             route: RouteConfig { points: vec![Point2::new(30.0, 0.0), Point2::new(0.0, 0.0)], dwell_s: 5.0, speed_mps: 1.0, ..RouteConfig::default() },
             ..SimConfig::default()
@@ -723,7 +723,7 @@ mod tests {
     #[test]
     fn walls_cost_their_attenuation_per_wall_crossed() {
         let base = SimConfig {
-            beacons: vec![SimBeacon { beacon: Beacon::new("a", 0.0, 0.0), true_model: PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 2.0 } }],
+            beacons: vec![SimBeacon { beacon: Beacon::new("a", 0.0, 0.0), true_model: PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 } }],
             radio: RadioConfig { floor_dbm: -200.0, fading: FadingConfig { rician_k: Some(3.0), k_distance_exponent: 0.0 }, ..RadioConfig::default() },
             route: RouteConfig { start: Pose2::new(6.0, 0.0, 0.0), dwell_s: 30.0, ..RouteConfig::default() },
             calibration_distances_m: vec![1.0, 8.0],

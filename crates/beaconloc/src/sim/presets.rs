@@ -82,7 +82,7 @@ fn spread(n: usize, seed: u64, rssi_at_1m: f64, sd_db: f64, exponent: f64, sd_n:
             let b: f64 = rng.sample(StandardNormal);
             // Rounded so the preset's numbers read well in reports.
             let r = |v: f64, k: f64| (v * k).round() / k;
-            PathLossModel { rssi_at_1m_dbm: r(rssi_at_1m + sd_db * a, 10.0), exponent: r((exponent + sd_n * b).max(1.2), 100.0) }
+            PathLossModel { rssi_at_1m_dbm: r(rssi_at_1m + sd_db * a, 10.0), path_loss_exponent: r((exponent + sd_n * b).max(1.2), 100.0) }
         })
         .collect()
 }
@@ -115,7 +115,7 @@ pub fn thesis_corridor() -> SimConfig {
     let _ = plan.add_corridor("corridor", Point2::new(0.0, 0.0), Point2::new(20.0, 1.5), Material::Concrete);
     let beacon = SimBeacon {
         beacon: Beacon { z_m: Some(0.7), ..Beacon::new("A", 0.1, 0.75) },
-        true_model: PathLossModel { rssi_at_1m_dbm: -59.0, exponent: 1.6 },
+        true_model: PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 1.6 },
     };
     let mut d: Vec<f64> = vec![0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0];
     d.extend([12.0, 14.0, 16.0, 18.0, 20.0]);
@@ -162,7 +162,7 @@ pub fn thesis_lab() -> SimConfig {
     let mk = |id: &str, x: f64, y: f64, a: f64, n: f64| SimBeacon {
         beacon: Beacon { z_m: Some(0.7), ..Beacon::new(id, x, y) },
         // Spread across beacons like real nRF51822 modules (a few dB, +-0.3 in n).
-        true_model: PathLossModel { rssi_at_1m_dbm: a, exponent: n },
+        true_model: PathLossModel { rssi_at_1m_dbm: a, path_loss_exponent: n },
     };
     let mut plan = FloorPlan::default();
     let door = Door { side: Side::South, offset_m: 5.5, width_m: 0.9 };

@@ -143,7 +143,7 @@ pub fn models_for(s: &Scenario, choice: (Calibrate, PathLossModel, bool)) -> Vec
             "beacon {}: rssi_at_1m = {:.2} dBm, n = {:.3} ({})",
             b.id,
             m.rssi_at_1m_dbm,
-            m.exponent,
+            m.path_loss_exponent,
             if forced { "--thesis-model".to_string() } else { src.to_string() }
         );
     }

@@ -43,15 +43,15 @@ fn alpha_help() -> String {
 #[derive(Debug, Args, Clone)]
 pub struct Tuning {
     /// Models for beacons without one in beacons.csv: per-beacon (fit
-    /// calibration.csv), pooled, or none (use --rssi-at-1m / --exponent).
+    /// calibration.csv), pooled, or none (use --rssi-at-1m / --path-loss-exponent).
     #[arg(long, value_parser = choice::<Calibrate>(), default_value_t = Calibrate::PerBeacon)]
     pub calibrate: Calibrate,
     /// Default RSSI at 1 m, dBm.
     #[arg(long, default_value_t = PathLossModel::DEFAULT.rssi_at_1m_dbm, allow_hyphen_values = true)]
     pub rssi_at_1m: f64,
     /// Default path-loss exponent.
-    #[arg(long, default_value_t = PathLossModel::DEFAULT.exponent)]
-    pub exponent: f64,
+    #[arg(long, visible_alias = "exponent", default_value_t = PathLossModel::DEFAULT.path_loss_exponent)]
+    pub path_loss_exponent: f64,
     /// Use the thesis's model `d = 10^((-rssi - a)/b)` for every beacon,
     /// given as A,B (its hand-tuned choice: 50,50). Overrides the others.
     #[arg(long, value_name = "A,B")]
@@ -158,7 +158,7 @@ impl Tuning {
             let m = PathLossModel::from_thesis_ab(a, b).map_err(|e| usage(format!("--thesis-model: {e}")))?;
             return Ok((Calibrate::None, m, true));
         }
-        let m = PathLossModel::new(self.rssi_at_1m, self.exponent).map_err(|e| usage(format!("default model: {e}")))?;
+        let m = PathLossModel::new(self.rssi_at_1m, self.path_loss_exponent).map_err(|e| usage(format!("default model: {e}")))?;
         Ok((self.calibrate, m, false))
     }
 

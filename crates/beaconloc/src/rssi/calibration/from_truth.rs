@@ -37,7 +37,7 @@
 //! }
 //! let fit = fit_from_truth(&readings, 1, 2, &FromTruthConfig::default()).unwrap();
 //! let m = fit.models[0].unwrap();
-//! assert!((m.exponent - 2.5).abs() < 0.05);
+//! assert!((m.path_loss_exponent - 2.5).abs() < 0.05);
 //! assert!((fit.receiver_offsets_db[1] - fit.receiver_offsets_db[0] - 7.0).abs() < 0.1);
 //! ```
 
@@ -120,7 +120,7 @@ pub struct FitBounds {
     /// RSSI at 1 m, dBm.
     pub rssi_at_1m_dbm: (f64, f64),
     /// Path-loss exponent.
-    pub exponent: (f64, f64),
+    pub path_loss_exponent: (f64, f64),
     /// Receiver offset, dB.
     pub offset_db: (f64, f64),
 }
@@ -130,7 +130,7 @@ impl Default for FitBounds {
     /// its `rx_adj_rssi` to -15..20 dB and the absorption to 2.5..3.5; the
     /// exponent range here also admits waveguide corridors, n < 2).
     fn default() -> Self {
-        Self { rssi_at_1m_dbm: (-110.0, -20.0), exponent: (0.5, 6.0), offset_db: (-30.0, 30.0) }
+        Self { rssi_at_1m_dbm: (-110.0, -20.0), path_loss_exponent: (0.5, 6.0), offset_db: (-30.0, 30.0) }
     }
 }
 
@@ -188,12 +188,12 @@ impl FromTruthConfig {
     /// Checks the settings.
     pub fn validate(&self) -> Result<()> {
         check_bound("bounds.rssi_at_1m_dbm", self.bounds.rssi_at_1m_dbm)?;
-        check_bound("bounds.exponent", self.bounds.exponent)?;
+        check_bound("bounds.path_loss_exponent", self.bounds.path_loss_exponent)?;
         check_bound("bounds.offset_db", self.bounds.offset_db)?;
-        if self.bounds.exponent.0 <= 0.0 {
+        if self.bounds.path_loss_exponent.0 <= 0.0 {
             return Err(Error::InvalidParameter {
-                name: "bounds.exponent",
-                value: self.bounds.exponent.0.to_string(),
+                name: "bounds.path_loss_exponent",
+                value: self.bounds.path_loss_exponent.0.to_string(),
                 why: "the lower bound must be > 0",
             });
         }
@@ -304,7 +304,7 @@ impl Layout {
     fn bounds(&self, b: &FitBounds, k: usize) -> (f64, f64) {
         match self.kinds[k].0 {
             Kind::RssiAt1m => b.rssi_at_1m_dbm,
-            Kind::Exponent => b.exponent,
+            Kind::Exponent => b.path_loss_exponent,
             Kind::Offset => b.offset_db,
         }
     }
@@ -691,7 +691,7 @@ mod tests {
                     let a_fit = m.rssi_at_1m_dbm - offsets[r0];
                     let tol_a = if matches!(loss, RobustLoss::Cauchy { .. }) { 1.5 } else { 2.5 };
                     assert!((a_fit - a).abs() < tol_a, "seed {seed} {loss:?} beacon {b}: A {a_fit} vs {a}");
-                    assert!((m.exponent - n).abs() < 0.3, "seed {seed} {loss:?} beacon {b}: n {} vs {n}", m.exponent);
+                    assert!((m.path_loss_exponent - n).abs() < 0.3, "seed {seed} {loss:?} beacon {b}: n {} vs {n}", m.path_loss_exponent);
                 }
                 for r in 0..3 {
                     let rel = fit.receiver_offsets_db[r] - (offsets[r] - offsets[r0]);
@@ -724,8 +724,8 @@ mod tests {
             .collect();
         let cfg = FromTruthConfig { prior_sigma_exponent: f64::INFINITY, ..Default::default() };
         let fit = fit_from_truth(&readings, 1, 1, &cfg).unwrap();
-        assert_eq!(fit.models[0].unwrap().exponent, 6.0);
-        assert_eq!(fit.pooled.exponent, 6.0);
+        assert_eq!(fit.models[0].unwrap().path_loss_exponent, 6.0);
+        assert_eq!(fit.pooled.path_loss_exponent, 6.0);
         assert!(fit.at_bounds.iter().any(|s| s.contains("exponent[0]")), "{:?}", fit.at_bounds);
     }
 
@@ -738,7 +738,7 @@ mod tests {
         }
         let fit = fit_from_truth(&readings, 4, 1, &FromTruthConfig::default()).unwrap();
         let m = fit.models[3].unwrap();
-        assert!((m.exponent - fit.pooled.exponent).abs() < 1.0, "{m:?} vs {:?}", fit.pooled);
+        assert!((m.path_loss_exponent - fit.pooled.path_loss_exponent).abs() < 1.0, "{m:?} vs {:?}", fit.pooled);
     }
 
     #[test]
@@ -755,7 +755,7 @@ mod tests {
         // Every reading at one distance: the exponent is undetermined.
         assert!(matches!(fit_from_truth(&[good, good, good], 1, 1, &cfg), Err(Error::IllConditioned(_))));
         let mut c = cfg;
-        c.bounds.exponent = (3.0, 2.0);
+        c.bounds.path_loss_exponent = (3.0, 2.0);
         assert!(c.validate().is_err());
         c = cfg;
         c.loss = RobustLoss::Huber { k: 0.0 };

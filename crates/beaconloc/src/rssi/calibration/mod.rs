@@ -109,7 +109,7 @@ impl Conditioning {
 
 fn model_reasons(model: &PathLossModel) -> Vec<String> {
     let mut reasons = Vec::new();
-    let n = model.exponent;
+    let n = model.path_loss_exponent;
     if !(MIN_PLAUSIBLE_EXPONENT..=MAX_PLAUSIBLE_EXPONENT).contains(&n) {
         reasons.push(format!(
             "path-loss exponent {n:.4} outside the plausible indoor range [{MIN_PLAUSIBLE_EXPONENT}, {MAX_PLAUSIBLE_EXPONENT}]"
@@ -132,11 +132,11 @@ fn fit_reasons(model: &PathLossModel, std_err_exponent: f64, n_distinct: usize, 
     if n_used < 3 {
         reasons.push(format!("only {n_used} samples used: no residual degrees of freedom"));
     }
-    if std_err_exponent.is_finite() && std_err_exponent > MAX_RELATIVE_STD_ERR_EXPONENT * model.exponent {
+    if std_err_exponent.is_finite() && std_err_exponent > MAX_RELATIVE_STD_ERR_EXPONENT * model.path_loss_exponent {
         reasons.push(format!(
             "standard error of the exponent {std_err_exponent:.3} is more than {:.0} % of the exponent {:.3}",
             MAX_RELATIVE_STD_ERR_EXPONENT * 100.0,
-            model.exponent
+            model.path_loss_exponent
         ));
     }
     reasons
@@ -162,7 +162,7 @@ pub struct PathLossFit {
     pub n_rejected: usize,
     /// Standard error of `model.rssi_at_1m_dbm`, dB.
     pub std_err_rssi_at_1m: f64,
-    /// Standard error of `model.exponent`.
+    /// Standard error of `model.path_loss_exponent`.
     pub std_err_exponent: f64,
     /// Whether the model is fit for ranging.
     pub conditioning: Conditioning,
@@ -287,7 +287,7 @@ fn model_from_line(line: &Line) -> Result<PathLossModel> {
 /// let truth = PathLossModel::new(-59.0, 2.0).unwrap();
 /// let s: Vec<(f64, f64)> = [0.5, 1.0, 2.0, 4.0].iter().map(|&d| (d, truth.rssi_at(d))).collect();
 /// let fit = fit_least_squares(&s, 3.0).unwrap();
-/// assert!((fit.model.exponent - 2.0).abs() < 1e-9);
+/// assert!((fit.model.path_loss_exponent - 2.0).abs() < 1e-9);
 /// ```
 pub fn fit_least_squares(samples: &[(f64, f64)], outlier_k: f64) -> Result<PathLossFit> {
     check_samples(samples)?;
