@@ -25,7 +25,8 @@ use std::path::Path;
 
 use beaconloc::world::grid::{Cell, OccupancyGrid};
 use beaconloc::pipeline::metrics::{self, ErrorStats};
-use beaconloc::{PoseEstimate, Scenario};
+use beaconloc::world::geometry::clip_to_box;
+use beaconloc::{Point2, PoseEstimate, Scenario};
 use plotters::style::RGBColor;
 
 use crate::plot::{self, colors, Chart, Legend, PlotArea, Series, Style};
@@ -284,24 +285,8 @@ fn clip_polyline(pts: &[(f64, f64)], view: Bounds) -> Vec<Vec<(f64, f64)>> {
 /// The part of segment `a`-`b` inside `v`, if any.
 fn clip_segment(a: (f64, f64), b: (f64, f64), v: Bounds) -> Option<((f64, f64), (f64, f64))> {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [(-dx, a.0 - v.0), (dx, v.1 - a.0), (-dy, a.1 - v.2), (dy, v.3 - a.1)] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return None;
-            }
-        } else {
-            let r = q / p;
-            if p < 0.0 {
-                t0 = t0.max(r);
-            } else {
-                t1 = t1.min(r);
-            }
-        }
-    }
-    if t0 > t1 {
-        return None;
-    }
+    let (pa, pb) = (Point2::new(a.0, a.1), Point2::new(b.0, b.1));
+    let (t0, t1) = clip_to_box(pa, pb, Point2::new(v.0, v.2), Point2::new(v.1, v.3))?;
     let at = |t: f64| if t == 0.0 { a } else if t == 1.0 { b } else { (a.0 + t * dx, a.1 + t * dy) };
     Some((at(t0), at(t1)))
 }

@@ -80,6 +80,43 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
+/// The part of the segment `a`-`b` inside the axis-aligned box from `lo`
+/// to `hi`, as the segment parameters `(t0, t1)` with `0 <= t0 <= t1 <= 1`
+/// (the point at `t` is `a + t (b - a)`); `None` when the segment misses
+/// the box.
+///
+/// Requires finite points and `lo <= hi` in each coordinate.
+///
+/// Reference: Liang and Barsky, "A new concept and method for line
+/// clipping", ACM TOG 3(1), 1984.
+///
+/// ```
+/// use beaconloc::world::geometry::clip_to_box;
+/// use beaconloc::Point2;
+/// let (lo, hi) = (Point2::new(0.0, 0.0), Point2::new(1.0, 1.0));
+/// assert_eq!(clip_to_box(Point2::new(-1.0, 0.5), Point2::new(3.0, 0.5), lo, hi), Some((0.25, 0.5)));
+/// assert_eq!(clip_to_box(Point2::new(-1.0, 2.0), Point2::new(3.0, 2.0), lo, hi), None);
+/// ```
+pub fn clip_to_box(a: Point2, b: Point2, lo: Point2, hi: Point2) -> Option<(f64, f64)> {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [(-dx, a.x - lo.x), (dx, hi.x - a.x), (-dy, a.y - lo.y), (dy, hi.y - a.y)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -237,24 +237,7 @@ impl OccupancyGrid {
         let (x0, y0) = (self.origin.x, self.origin.y);
         let (x1, y1) = (x0 + self.width as f64 * self.resolution_m, y0 + self.height as f64 * self.resolution_m);
         let (dx, dy) = (b.x - a.x, b.y - a.y);
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for (p, q) in [(-dx, a.x - x0), (dx, x1 - a.x), (-dy, a.y - y0), (dy, y1 - a.y)] {
-            if p == 0.0 {
-                if q < 0.0 {
-                    return None;
-                }
-            } else {
-                let r = q / p;
-                if p < 0.0 {
-                    t0 = t0.max(r);
-                } else {
-                    t1 = t1.min(r);
-                }
-            }
-        }
-        if t0 > t1 {
-            return None;
-        }
+        let (t0, t1) = super::geometry::clip_to_box(a, b, Point2::new(x0, y0), Point2::new(x1, y1))?;
         Some((Point2::new(a.x + t0 * dx, a.y + t0 * dy), Point2::new(a.x + t1 * dx, a.y + t1 * dy)))
     }
 
