@@ -140,27 +140,17 @@ fn the_core_localizes_without_the_simulator() {
     let core = crates_dir().join("beaconloc/src");
     let mut files = Vec::new();
     sources(&core, &mut files);
+    // Tests inside the core may simulate data to localize on: only the code
+    // before a file's `#[cfg(test)]` counts.
     let offenders: Vec<String> = files
         .iter()
         .filter(|f| !f.starts_with(core.join("sim")))
         .filter(|f| {
             let text = std::fs::read_to_string(f).unwrap();
-            text.lines().any(|l| {
-                let c = code_of(l);
-                !l.trim_start().starts_with("//") && (c.contains("crate::sim::") || c.contains("use crate::sim"))
-            }) && !f.ends_with("lib.rs")
+            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            code.lines().any(|l| !l.trim_start().starts_with("//") && code_of(l).contains("crate::sim"))
         })
         .map(|f| f.display().to_string())
-        .collect();
-    // Tests inside the core may simulate data to localize on; only code
-    // outside `#[cfg(test)]` counts, which the files below keep apart.
-    let offenders: Vec<&String> = offenders
-        .iter()
-        .filter(|f| {
-            let text = std::fs::read_to_string(f).unwrap();
-            let code = text.split("#[cfg(test)]").next().unwrap_or("");
-            code.contains("crate::sim::")
-        })
         .collect();
     assert!(offenders.is_empty(), "the localizers import the simulator: {offenders:?}");
 }
