@@ -12,6 +12,7 @@
 //! | `filters` | 5.4 | the 1 m -> 2 m -> 1 m step through every RSSI filter |
 //! | `localization` | 5.5 | trilateration (fitted and hand-tuned models) and the particle filter at the 11 points |
 //! | `kidnapped` | 5.6 | laser AMCL, BLE, laser + BLE fused and an AMCL supervisor after a kidnapping between twin rooms |
+//! | `radiomap` | beyond | the particle filter on a radio map learned from the survey vs path loss vs kNN, every preset with a survey |
 //!
 //! Experiments implement [`Experiment`] and are listed by [`registry`]; a
 //! new one is a type with that trait and one line there. The same seed
@@ -34,6 +35,7 @@ pub mod kidnapped;
 pub mod localization;
 pub mod plot;
 pub mod public_recordings;
+pub mod radiomap;
 pub mod recovery;
 pub mod report;
 pub mod setup;
@@ -128,6 +130,7 @@ pub fn registry() -> Vec<&'static dyn Experiment> {
         &filters::Filters,
         &localization::LocalizationExperiment,
         &kidnapped::KidnappedExperiment,
+        &radiomap::RadioMapExperiment,
     ]
 }
 

@@ -19,7 +19,7 @@ fn beacons_obs() -> Vec<BeaconObs> {
         .map(|&(x, y)| {
             let b = Point2::new(x, y);
             let r = b.distance(&truth) + 0.2;
-            BeaconObs { beacon: b, dz_m: 1.5, rssi_dbm: model.rssi_at(r) - 1.0, range_m: r, model }
+            BeaconObs { index: 0, beacon: b, dz_m: 1.5, rssi_dbm: model.rssi_at(r) - 1.0, range_m: r, model }
         })
         .collect()
 }

@@ -24,6 +24,9 @@
 //!   resampling, estimates, map and wall constraints.
 //! - [`amcl`]: laser Monte Carlo localization (nav2_amcl's features), the
 //!   laser + BLE fused localizer and the AMCL supervisor.
+//! - [`radiomap`]: per-beacon RSSI mean, spread and detection probability
+//!   over the building, learned from a survey or the robot's own drives
+//!   (Gaussian-process residual over the path-loss prior), on a grid.
 //! - [`pipeline`]: settings and defaults ([`pipeline::LocateConfig`]), the
 //!   one BLE measurement-model factory, the streaming
 //!   [`pipeline::OnlineLocator`], the offline loop and accuracy metrics.
@@ -53,6 +56,7 @@ pub mod error;
 pub mod fix;
 pub mod pf;
 pub mod pipeline;
+pub mod radiomap;
 pub mod rssi;
 pub mod sim;
 pub mod world;

@@ -57,7 +57,7 @@ proptest! {
             .map(|&(x, y)| {
                 let b = Point2::new(x, y);
                 let r = b.distance(&truth);
-                BeaconObs { beacon: b, dz_m: 0.0, rssi_dbm: model.rssi_at(r) + 3.0, range_m: r, model }
+                BeaconObs { index: 0, beacon: b, dz_m: 0.0, rssi_dbm: model.rssi_at(r) + 3.0, range_m: r, model }
             })
             .collect();
         let motion = RandomWalk::new(walk, 0.3).unwrap();

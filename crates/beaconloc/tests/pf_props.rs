@@ -274,7 +274,7 @@ fn exact_obs(beacons: &[Point2], at: Point2) -> Vec<BeaconObs> {
         .iter()
         .map(|&b| {
             let r = b.distance(&at);
-            BeaconObs { beacon: b, dz_m: 0.0, rssi_dbm: model().rssi_at(r), range_m: r, model: model() }
+            BeaconObs { index: 0, beacon: b, dz_m: 0.0, rssi_dbm: model().rssi_at(r), range_m: r, model: model() }
         })
         .collect()
 }
@@ -355,7 +355,7 @@ impl Sim {
             .iter()
             .map(|&b| {
                 let r = (b.distance(&at.position()) + self.range_noise.sample(&mut self.rng)).max(0.0);
-                BeaconObs { beacon: b, dz_m: 0.0, rssi_dbm: model().rssi_at(r), range_m: r, model: model() }
+                BeaconObs { index: 0, beacon: b, dz_m: 0.0, rssi_dbm: model().rssi_at(r), range_m: r, model: model() }
             })
             .collect()
     }

@@ -429,22 +429,9 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                 (u, None, None, false)
             }
             Some(b) => {
-                b.obs.clear();
                 let (beacons, models) = (b.locator.beacons(), b.locator.models());
-                for c in b.locator.filtered(t) {
-                    let m = models[c.beacon];
-                    let dz_m = match (beacons[c.beacon].z_m, b.receiver_z_m) {
-                        (Some(z), Some(rz)) => z - rz,
-                        _ => 0.0,
-                    };
-                    b.obs.push(BeaconObs {
-                        beacon: beacons[c.beacon].position,
-                        dz_m,
-                        rssi_dbm: c.rssi_dbm,
-                        range_m: m.range_for(c.rssi_dbm),
-                        model: m,
-                    });
-                }
+                let absent = b.model.uses_absence();
+                crate::pipeline::ble_model::observations(beacons, models, b.receiver_z_m, &b.locator.filtered(t), |_| true, absent, &mut b.obs);
                 let ble_particles = b.locator.particles().expect("the BLE side runs the particle filter");
                 let fix = estimate(ble_particles, EstimateKind::WeightedMean);
                 let src =
@@ -453,7 +440,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                 let u = self.amcl.update_with(
                     |p| laser.weigh(p, scan),
                     |p| {
-                        if weigh_ble && !obs.is_empty() {
+                        if weigh_ble && obs.iter().any(|o| o.heard()) {
                             model.weigh(p, obs)
                         }
                     },

@@ -11,12 +11,18 @@ use crate::error::{non_negative, positive, Result};
 use crate::rssi::pathloss::MIN_RANGE_M;
 use crate::{Error, PathLossModel, Point2};
 
-/// One beacon heard at an update.
+/// One beacon heard at an update, or (`rssi_dbm = -inf`, see
+/// [`BeaconObs::not_heard`]) a beacon that was not: the models that use
+/// absence as evidence ([`crate::pf::RadioMapLikelihood`]) read it, the
+/// others skip it as they skip any non-finite reading.
 ///
 /// Reference: thesis eq. 3.23 (range and identity), extended with the RSSI it
 /// came from and the beacon's path-loss model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeaconObs {
+    /// The beacon's index in the scenario's list (what a radio map is
+    /// indexed by).
+    pub index: usize,
     /// Beacon position in the map frame, m.
     pub beacon: Point2,
     /// Beacon height minus receiver height, m (0 if unknown).
@@ -30,6 +36,17 @@ pub struct BeaconObs {
 }
 
 impl BeaconObs {
+    /// Beacon `index` at `beacon` was not heard at this update.
+    pub fn not_heard(index: usize, beacon: Point2, model: PathLossModel) -> Self {
+        BeaconObs { index, beacon, dz_m: 0.0, rssi_dbm: f64::NEG_INFINITY, range_m: f64::INFINITY, model }
+    }
+
+    /// True for a beacon heard (a finite RSSI), false for
+    /// [`BeaconObs::not_heard`].
+    pub fn heard(&self) -> bool {
+        self.rssi_dbm != f64::NEG_INFINITY
+    }
+
     /// True when every field the range models read is finite and the range
     /// is `>= 0`.
     fn range_usable(&self) -> bool {
@@ -79,7 +96,7 @@ pub trait MeasurementModel {
 /// use beaconloc::pf::{BeaconObs, MeasurementModel, RangeGaussian};
 /// use beaconloc::{PathLossModel, Point2};
 /// let m = RangeGaussian::new(0.5, 0.0).unwrap();
-/// let obs = [BeaconObs { beacon: Point2::new(3.0, 4.0), dz_m: 0.0, rssi_dbm: -70.0,
+/// let obs = [BeaconObs { index: 0, beacon: Point2::new(3.0, 4.0), dz_m: 0.0, rssi_dbm: -70.0,
 ///     range_m: 5.0, model: PathLossModel::new(-59.0, 2.0).unwrap() }];
 /// let best = m.log_likelihood(0.0, 0.0, &obs);
 /// assert!(best > m.log_likelihood(1.0, 0.0, &obs));
@@ -339,7 +356,7 @@ mod tests {
     use super::*;
 
     fn obs(bx: f64, by: f64, dz: f64, rssi: f64, range: f64) -> BeaconObs {
-        BeaconObs { beacon: Point2::new(bx, by), dz_m: dz, rssi_dbm: rssi, range_m: range, model: PathLossModel::new(-59.0, 2.0).unwrap() }
+        BeaconObs { index: 0, beacon: Point2::new(bx, by), dz_m: dz, rssi_dbm: rssi, range_m: range, model: PathLossModel::new(-59.0, 2.0).unwrap() }
     }
 
     #[test]

@@ -4,7 +4,8 @@
 //! - [`motion`]: how particles move ([`ThesisOdometry`], [`BookOdometry`],
 //!   [`RandomWalk`]), thesis eq. 3.15-3.21.
 //! - [`measurement`]: how they are weighed ([`RangeGaussian`], thesis
-//!   eq. 3.24-3.28, and [`RssiLogNormal`]).
+//!   eq. 3.24-3.28, [`RssiLogNormal`], and [`RadioMapLikelihood`] on a
+//!   learned radio map).
 //! - [`resample`]: [`Systematic`] (the thesis's "SRR"), [`Stratified`],
 //!   [`Multinomial`], [`Residual`].
 //! - [`estimate`]: one pose from the set (thesis eq. 3.13).
@@ -29,7 +30,7 @@
 //!     .map(|&(x, y)| {
 //!         let b = Point2::new(x, y);
 //!         let r = b.distance(&truth);
-//!         BeaconObs { beacon: b, dz_m: 0.0, rssi_dbm: model.rssi_at(r), range_m: r, model }
+//!         BeaconObs { index: 0, beacon: b, dz_m: 0.0, rssi_dbm: model.rssi_at(r), range_m: r, model }
 //!     })
 //!     .collect();
 //! let ranges = RangeGaussian::new(0.3, 0.0).unwrap();
@@ -52,6 +53,7 @@ pub mod map;
 pub mod measurement;
 pub mod motion;
 pub mod particles;
+pub mod radiomap;
 pub mod recovery;
 pub mod resample;
 pub mod source;
@@ -61,6 +63,7 @@ pub use estimate::{Estimate, EstimateKind};
 pub use map::{FreeSpace, MapConstraint, Restricted};
 pub use measurement::{BeaconObs, MeasurementModel, RangeGaussian, RssiLogNormal};
 pub use motion::{AnyMotion, BookOdometry, MotionModel, OdomDelta, RandomWalk, ThesisOdometry};
+pub use radiomap::RadioMapLikelihood;
 pub use walls::RssiThroughWalls;
 pub use resample::{Multinomial, Resampler, ResamplerKind, Residual, Stratified, Systematic};
 pub use config::PfConfig;

@@ -34,7 +34,7 @@ use crate::Point2;
 /// plan.add_wall(Wall::of(Material::Brick, Point2::new(5.0, -10.0), Point2::new(5.0, 10.0)).unwrap());
 /// let model = PathLossModel::new(-59.0, 2.0).unwrap();
 /// // Heard 8 dB weaker than free space predicts at 6 m: explained by the brick wall.
-/// let obs = [BeaconObs { beacon: Point2::new(6.0, 0.0), dz_m: 0.0,
+/// let obs = [BeaconObs { index: 0, beacon: Point2::new(6.0, 0.0), dz_m: 0.0,
 ///     rssi_dbm: model.rssi_at(6.0) - 8.0, range_m: 0.0, model }];
 /// let m = RssiThroughWalls { base: RssiLogNormal::new(3.0, 0.05, 60.0).unwrap(), obstacles: &plan, detection_floor_dbm: None };
 /// assert!(m.log_likelihood(0.0, 0.0, &obs) > m.log_likelihood(6.0, 6.0, &obs));
@@ -103,7 +103,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn obs(b: Point2, rssi: f64) -> BeaconObs {
-        BeaconObs { beacon: b, dz_m: 0.0, rssi_dbm: rssi, range_m: 0.0, model: PathLossModel::new(-59.0, 2.0).unwrap() }
+        BeaconObs { index: 0, beacon: b, dz_m: 0.0, rssi_dbm: rssi, range_m: 0.0, model: PathLossModel::new(-59.0, 2.0).unwrap() }
     }
 
     proptest! {

@@ -19,7 +19,7 @@
 //!
 //! let model = BleModel::from_settings(&LocateConfig::default().pf).unwrap();
 //! let m = PathLossModel::new(-59.0, 2.0).unwrap();
-//! let obs = [BeaconObs { beacon: Point2::new(3.0, 0.0), dz_m: 0.0, rssi_dbm: m.rssi_at(3.0), range_m: 3.0, model: m }];
+//! let obs = [BeaconObs { index: 0, beacon: Point2::new(3.0, 0.0), dz_m: 0.0, rssi_dbm: m.rssi_at(3.0), range_m: 3.0, model: m }];
 //! assert!(model.log_likelihood(0.0, 0.0, &obs) > model.log_likelihood(0.0, 5.0, &obs));
 //! ```
 
@@ -28,8 +28,10 @@ use std::sync::Arc;
 use super::config::{LikelihoodChoice, PfSettings};
 use crate::error::Result;
 use crate::pf::measurement::OUTLIER_SPAN_DB;
-use crate::pf::{BeaconObs, MeasurementModel, Particles, RangeGaussian, RssiLogNormal, RssiThroughWalls};
+use crate::pf::{BeaconObs, MeasurementModel, Particles, RadioMapLikelihood, RangeGaussian, RssiLogNormal, RssiThroughWalls};
+use crate::rssi::filter::FilteredRssi;
 use crate::world::{FloorPlan, NoObstacles, Obstacles};
+use crate::{Beacon, PathLossModel};
 
 /// The BLE likelihood chosen by [`PfSettings`].
 #[derive(Debug, Clone)]
@@ -47,11 +49,20 @@ pub enum BleModel {
         /// The receiver's sensitivity, dBm; `None`: not conditioned.
         detection_floor_dbm: Option<f64>,
     },
+    /// The learned radio map ([`PfSettings::radio_map`]).
+    RadioMap(Box<RadioMapLikelihood>),
 }
 
 impl BleModel {
     /// The model `pf` describes. Errors: invalid likelihood parameters.
     pub fn from_settings(pf: &PfSettings) -> Result<Self> {
+        if let Some(map) = &pf.radio_map {
+            let eps = match pf.likelihood {
+                LikelihoodChoice::Rssi { outlier_weight, .. } => outlier_weight,
+                LikelihoodChoice::Range { .. } => super::config::OUTLIER_WEIGHT,
+            };
+            return Ok(BleModel::RadioMap(Box::new(RadioMapLikelihood::new(map.clone(), eps, OUTLIER_SPAN_DB, pf.radio_map_temper)?)));
+        }
         Ok(match pf.likelihood {
             LikelihoodChoice::Range { sigma_m, sigma_rel } => BleModel::Range(RangeGaussian::new(sigma_m, sigma_rel)?),
             LikelihoodChoice::Rssi { sigma_db, outlier_weight } => {
@@ -86,6 +97,7 @@ impl MeasurementModel for BleModel {
             BleModel::RssiWalls { base, walls, detection_floor_dbm } => {
                 Self::with_walls(base, walls, *detection_floor_dbm, |m| m.log_likelihood(x, y, obs))
             }
+            BleModel::RadioMap(m) => m.log_likelihood(x, y, obs),
         }
     }
 
@@ -94,6 +106,50 @@ impl MeasurementModel for BleModel {
             BleModel::Range(m) => m.weigh(p, obs),
             BleModel::Rssi(m) => m.weigh(p, obs),
             BleModel::RssiWalls { base, walls, detection_floor_dbm } => Self::with_walls(base, walls, *detection_floor_dbm, |m| m.weigh(p, obs)),
+            BleModel::RadioMap(m) => m.weigh(p, obs),
+        }
+    }
+}
+
+impl BleModel {
+    /// True when beacons not heard are evidence for this model (the radio
+    /// map): [`observations`] then adds them.
+    pub fn uses_absence(&self) -> bool {
+        matches!(self, BleModel::RadioMap(_))
+    }
+}
+
+/// The observations of one update, the one place the BLE filter and the
+/// fused filter build them: every beacon in `current` (the filter bank's
+/// values) for which `take` is true, and with `absent`, every beacon not
+/// in `current` at all as [`BeaconObs::not_heard`].
+pub fn observations(
+    beacons: &[Beacon],
+    models: &[PathLossModel],
+    receiver_z_m: Option<f64>,
+    current: &[FilteredRssi],
+    take: impl Fn(usize) -> bool,
+    absent: bool,
+    out: &mut Vec<BeaconObs>,
+) {
+    out.clear();
+    for c in current {
+        let b = c.beacon;
+        if !take(b) {
+            continue;
+        }
+        let m = models[b];
+        let dz_m = match (beacons[b].z_m, receiver_z_m) {
+            (Some(z), Some(rz)) => z - rz,
+            _ => 0.0,
+        };
+        out.push(BeaconObs { index: b, beacon: beacons[b].position, dz_m, rssi_dbm: c.rssi_dbm, range_m: m.range_for(c.rssi_dbm), model: m });
+    }
+    if absent {
+        for (b, beacon) in beacons.iter().enumerate() {
+            if !current.iter().any(|c| c.beacon == b) {
+                out.push(BeaconObs::not_heard(b, beacon.position, models[b]));
+            }
         }
     }
 }

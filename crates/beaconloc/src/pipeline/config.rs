@@ -263,7 +263,23 @@ pub struct PfSettings {
     /// [`crate::pf::RssiThroughWalls::detection_floor_dbm`]); needs the RSSI
     /// likelihood. `None`: not conditioned.
     pub detection_floor_dbm: Option<f64>,
+    /// A learned radio map ([`crate::radiomap`]): when set, the BLE
+    /// likelihood is [`crate::pf::RadioMapLikelihood`] on it (with the RSSI
+    /// likelihood's outlier weight), beacons not heard count as evidence,
+    /// and `likelihood`'s own model is not used. Excludes `walls` and
+    /// `detection_floor_dbm` (the map holds both).
+    pub radio_map: Option<std::sync::Arc<crate::radiomap::RssiMap>>,
+    /// The radio-map likelihood's tempering exponent, in (0, 1].
+    pub radio_map_temper: f64,
 }
+
+/// Weight of the RSSI likelihoods' uniform outlier term `locate` uses.
+pub const OUTLIER_WEIGHT: f64 = 0.05;
+
+/// The radio-map likelihood's tempering exponent `locate` uses: chosen on
+/// the simulator's presets (`beaconloc experiment radiomap`), never on the
+/// recordings it is checked on.
+pub const RADIO_MAP_TEMPER: f64 = 0.5;
 
 /// Everything [`super::locate`] needs besides the scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -305,7 +321,7 @@ impl Default for LocateConfig {
                 core: PfConfig { n_particles: 2000, jitter_xy_m: 0.02, jitter_theta_rad: 0.01, ..PfConfig::default() },
                 motion: MotionChoice::new(MotionKind::Thesis, None),
                 random_walk_sigma_m: 0.3,
-                likelihood: LikelihoodChoice::Rssi { sigma_db: 4.0, outlier_weight: 0.05 },
+                likelihood: LikelihoodChoice::Rssi { sigma_db: 4.0, outlier_weight: OUTLIER_WEIGHT },
                 gate: UpdateGate { min_trans_m: 0.2, min_rot_rad: 0.5, max_interval_s: 1.0 },
                 margin_m: 1.0,
                 estimate: EstimateKind::WeightedMean,
@@ -314,6 +330,8 @@ impl Default for LocateConfig {
                 map: None,
                 walls: None,
                 detection_floor_dbm: None,
+                radio_map: None,
+                radio_map_temper: RADIO_MAP_TEMPER,
             },
         }
     }
@@ -338,6 +356,16 @@ impl LocateConfig {
                 value: "with the range likelihood".into(),
                 why: "they act on RSSI: use the rssi likelihood",
             });
+        }
+        if self.pf.radio_map.is_some() && (self.pf.walls.is_some() || self.pf.detection_floor_dbm.is_some()) {
+            return Err(Error::InvalidParameter {
+                name: "radio_map",
+                value: "with walls or a detection floor".into(),
+                why: "a radio map already holds the walls and where beacons are heard: use one or the other",
+            });
+        }
+        if !(self.pf.radio_map_temper > 0.0 && self.pf.radio_map_temper <= 1.0) {
+            return Err(Error::InvalidParameter { name: "radio_map_temper", value: self.pf.radio_map_temper.to_string(), why: "must be in (0, 1]" });
         }
         Ok(())
     }

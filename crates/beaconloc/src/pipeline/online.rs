@@ -468,27 +468,18 @@ impl PfState {
             (Some(m), Some(now), Some(prev)) => self.pf.predict(m, &OdomDelta::between(prev, now), t - last_t, &mut self.rng),
             _ => self.pf.predict(&self.walk, &OdomDelta { rot1: 0.0, trans: 0.0, rot2: 0.0 }, t - last_t, &mut self.rng),
         }
-        self.obs.clear();
-        for c in ctx.bank.current(t) {
-            let (b, rssi) = (c.beacon, c.rssi_dbm);
-            if !self.fresh[b] {
-                continue;
-            }
-            let m = ctx.models[b];
-            let dz_m = match (ctx.beacons[b].z_m, ctx.receiver_z_m) {
-                (Some(z), Some(rz)) => z - rz,
-                _ => 0.0,
-            };
-            self.obs.push(BeaconObs {
-                beacon: ctx.beacons[b].position,
-                dz_m,
-                rssi_dbm: rssi,
-                range_m: m.range_for(rssi),
-                model: m,
-            });
-        }
+        let fresh = &self.fresh;
+        super::ble_model::observations(
+            ctx.beacons,
+            ctx.models,
+            ctx.receiver_z_m,
+            &ctx.bank.current(t),
+            |b| fresh[b],
+            self.likelihood.uses_absence(),
+            &mut self.obs,
+        );
         self.fresh.iter_mut().for_each(|f| *f = false);
-        if !self.obs.is_empty() {
+        if self.obs.iter().any(|o| o.heard()) {
             let outcome = self.pf.update(&self.likelihood, &self.obs, &self.source, &mut self.rng);
             if outcome.recovered {
                 stats.pf_weight_resets += 1;

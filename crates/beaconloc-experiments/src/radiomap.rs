@@ -1,0 +1,241 @@
+//! The radio-map experiment: the particle filter on a radio map learned
+//! from the survey, beside the same filter on path loss and k-NN on the
+//! same survey, on every simulator preset that has a survey, several
+//! seeds; then the survey spacing swept on one building.
+//!
+//! Everything runs with `beaconloc locate`'s defaults: the "default" row is
+//! what `locate --method pf` picks by itself ([`choose_model`]), the
+//! "radio map" row forces the map, "path loss" forces path loss.
+//!
+//! Reference: Ferris, Haehnel and Fox, RSS 2006; thesis section 3.1
+//! (fingerprinting) and 3.3 (the particle filter).
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use beaconloc::pipeline::metrics;
+use beaconloc::pipeline::{self, choose_model, resolve_models, Calibrate, LocateConfig, Method};
+use beaconloc::radiomap::{survey, MapConfig, RssiMap};
+use beaconloc::sim::{self, SimConfig};
+use beaconloc::{FilterSpec, PathLossModel, Scenario};
+
+use crate::report::{self, md_table, num, Csv};
+use crate::{setup, Experiment, Outcome, Result, Scale};
+
+/// The methods compared, in report order.
+pub const METHODS: [&str; 5] = ["knn3", "wknn3", "pf path loss", "pf radio map", "pf default"];
+
+/// The presets with a survey, in report order.
+pub const PRESETS: [&str; 4] = ["thesis-lab", "office", "warehouse", "twin-rooms"];
+
+/// One run: a preset, a seed, and each method's mean error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// The preset.
+    pub preset: String,
+    /// Survey spacing, m.
+    pub spacing_m: f64,
+    /// The simulation's and filter's seed.
+    pub seed: u64,
+    /// Mean error per method of [`METHODS`] (`None`: no estimate scored).
+    pub mean_m: Vec<Option<f64>>,
+    /// What the default picked.
+    pub default_choice: String,
+}
+
+/// The experiment's numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RadioMapResults {
+    /// Every preset at its own spacing, each seed.
+    pub presets: Vec<RunResult>,
+    /// The spacing sweep on [`SWEEP_PRESET`].
+    pub sweep: Vec<RunResult>,
+}
+
+/// The building the spacing sweep runs on.
+pub const SWEEP_PRESET: &str = "office";
+/// Survey spacings of the sweep, m.
+pub const SPACINGS_M: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+
+/// The scenario's per-beacon path-loss models as `locate` resolves them.
+fn models_of(s: &Scenario) -> Vec<PathLossModel> {
+    resolve_models(s, PathLossModel::DEFAULT, Calibrate::PerBeacon).into_iter().map(|(m, _)| m).collect()
+}
+
+/// Mean error of `method` with `cfg` on `s`.
+fn mean_error(s: &Scenario, method: Method, models: &[PathLossModel], cfg: &LocateConfig) -> Result<Option<f64>> {
+    let (poses, _) = pipeline::locate(s, method, models, cfg, &mut ())?;
+    let eval = metrics::evaluate(&s.truth, &poses);
+    Ok(eval.values().next().and_then(|e| e.stats).map(|st| st.mean_m))
+}
+
+/// Runs every method on preset `cfg` (named `preset`) with `seed`.
+pub fn run_one(preset: &str, cfg: &SimConfig, seed: u64) -> Result<RunResult> {
+    let noise = setup::odometry_noise()?;
+    let (s, _) = sim::simulate(cfg, &noise, &mut beaconloc::seeded_rng(seed))?;
+    let models = models_of(&s);
+    let lc = setup::locate_config(FilterSpec::default(), seed)?;
+    let mut mean_m = Vec::new();
+    for k in ["knn3", "wknn3"] {
+        mean_m.push(mean_error(&s, k.parse()?, &models, &lc)?);
+    }
+    mean_m.push(mean_error(&s, Method::ParticleFilter, &models, &lc)?);
+    let (points, _) = survey::from_fingerprints(&s.fingerprints, s.beacons.len());
+    let map = Arc::new(RssiMap::fit(&s.beacons, &models, &points, &MapConfig::default())?);
+    let mut forced = lc.clone();
+    forced.pf.radio_map = Some(map);
+    mean_m.push(mean_error(&s, Method::ParticleFilter, &models, &forced)?);
+    let choice = choose_model(&s, &models, &lc)?;
+    let mut dflt = lc.clone();
+    dflt.pf.radio_map = choice.map.clone();
+    mean_m.push(mean_error(&s, Method::ParticleFilter, &models, &dflt)?);
+    Ok(RunResult {
+        preset: preset.into(),
+        spacing_m: cfg.fingerprint_spacing_m.unwrap_or(f64::NAN),
+        seed,
+        mean_m,
+        default_choice: if choice.map.is_some() { "radio map".into() } else { "path loss".into() },
+    })
+}
+
+/// Runs `jobs` on every core; results in job order.
+fn par_map<T: Sync, U: Send>(jobs: &[T], f: impl Fn(&T) -> Result<U> + Sync) -> Result<Vec<U>> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<U>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|sc| {
+        for _ in 0..threads.clamp(1, jobs.len().max(1)) {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(job) = jobs.get(i) else { break };
+                let r = f(job);
+                if let Ok(mut slot) = slots[i].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| match m.into_inner() {
+            Ok(Some(r)) => r,
+            _ => Err(crate::Error::NotEnoughData("a worker thread stopped without a result".into())),
+        })
+        .collect()
+}
+
+/// Runs the experiment: seeds `seed..seed + n_seeds` on every preset, and
+/// the sweep with the first seed.
+pub fn compute(seed: u64, n_seeds: u64, sweep: bool) -> Result<RadioMapResults> {
+    let mut jobs = Vec::new();
+    for p in PRESETS {
+        for k in 0..n_seeds {
+            jobs.push((p.to_string(), sim::preset(p)?, seed + k));
+        }
+    }
+    let presets = par_map(&jobs, |(p, c, s)| run_one(p, c, *s))?;
+    let mut sweep_jobs = Vec::new();
+    if sweep {
+        for h in SPACINGS_M {
+            let mut c = sim::preset(SWEEP_PRESET)?;
+            c.fingerprint_spacing_m = Some(h);
+            sweep_jobs.push((SWEEP_PRESET.to_string(), c, seed));
+        }
+    }
+    let sweep = par_map(&sweep_jobs, |(p, c, s)| run_one(p, c, *s))?;
+    Ok(RadioMapResults { presets, sweep })
+}
+
+/// Mean over runs of method `m` (runs without a value left out).
+fn mean_of(runs: &[&RunResult], m: usize) -> Option<f64> {
+    let v: Vec<f64> = runs.iter().filter_map(|r| r.mean_m[m]).collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// Writes `report.md` and the CSVs.
+pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result<Outcome> {
+    report::create_dir(dir)?;
+    let mut files = Vec::new();
+    let mut header = vec!["preset", "spacing_m", "seed"];
+    header.extend(METHODS);
+    header.push("default_choice");
+    let mut csv = Csv::new(&header);
+    for run in r.presets.iter().chain(&r.sweep) {
+        let mut row = vec![run.preset.clone(), num(run.spacing_m), run.seed.to_string()];
+        row.extend(run.mean_m.iter().map(|v| v.map_or(String::new(), num)));
+        row.push(run.default_choice.clone());
+        csv.row(row);
+    }
+    files.push(csv.write(&dir.join("runs.csv"))?);
+    let mut md = String::new();
+    let _ = writeln!(md, "# The particle filter on a learned radio map\n");
+    let _ = writeln!(md, "Made by `beaconloc experiment radiomap --seed {seed}`: {n_seeds} seeds ({seed}..{}) per preset, `locate`'s defaults, no walls given to any method. Mean error in m over each run; the ratio is PF (default) over kNN3 on the same survey.\n", seed + n_seeds - 1);
+    let mut rows = Vec::new();
+    let mut headline = Vec::new();
+    for p in PRESETS {
+        let runs: Vec<&RunResult> = r.presets.iter().filter(|x| x.preset == p).collect();
+        let means: Vec<Option<f64>> = (0..METHODS.len()).map(|m| mean_of(&runs, m)).collect();
+        let ratio = match (means[4], means[0]) {
+            (Some(a), Some(b)) if b > 0.0 => Some(a / b),
+            _ => None,
+        };
+        let picked = runs.iter().filter(|x| x.default_choice == "radio map").count();
+        let mut row = vec![p.to_string()];
+        row.extend(means.iter().map(|v| v.map_or("-".into(), |x| format!("{x:.3}"))));
+        row.push(ratio.map_or("-".into(), |x| format!("{x:.2}")));
+        row.push(format!("{picked}/{}", runs.len()));
+        rows.push(row);
+        if let Some(x) = ratio {
+            headline.push((format!("{p}: PF (default) / kNN3"), format!("{x:.2}")));
+        }
+    }
+    let mut head: Vec<&str> = vec!["preset"];
+    head.extend(METHODS);
+    head.extend(["PF default / kNN3", "map chosen"]);
+    md.push_str(&md_table(&head, &rows));
+    if !r.sweep.is_empty() {
+        let _ = writeln!(md, "\n## Survey spacing ({SWEEP_PRESET}, seed {seed})\n");
+        let rows: Vec<Vec<String>> = r
+            .sweep
+            .iter()
+            .map(|run| {
+                let mut row = vec![format!("{} m", run.spacing_m)];
+                row.extend(run.mean_m.iter().map(|v| v.map_or("-".into(), |x| format!("{x:.3}"))));
+                row.push(run.default_choice.clone());
+                row
+            })
+            .collect();
+        let mut head: Vec<&str> = vec!["spacing"];
+        head.extend(METHODS);
+        head.push("default chose");
+        md.push_str(&md_table(&head, &rows));
+    }
+    let path = dir.join("report.md");
+    report::write_file(&path, md.as_bytes())?;
+    files.push(path);
+    Ok(Outcome { name: "radiomap", title: "PF on a learned radio map vs path loss vs kNN (beyond the thesis)", headline, files })
+}
+
+/// `beaconloc experiment radiomap`.
+pub struct RadioMapExperiment;
+
+impl Experiment for RadioMapExperiment {
+    fn name(&self) -> &'static str {
+        "radiomap"
+    }
+    fn title(&self) -> &'static str {
+        "PF on a learned radio map vs path loss vs kNN (beyond the thesis)"
+    }
+    fn run(&self, seed: u64, out_dir: &Path) -> Result<Outcome> {
+        self.run_scaled(seed, out_dir, Scale::Full)
+    }
+    fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
+        let (n, sweep) = match scale {
+            Scale::Full => (5, true),
+            Scale::Quick => (1, false),
+        };
+        let r = compute(seed, n, sweep)?;
+        write(&r, out_dir, seed, n)
+    }
+}

@@ -1,0 +1,231 @@
+//! The radio-map measurement model: each beacon's reading scored against
+//! what the map ([`crate::radiomap::RssiMap`]) expects at the particle,
+//! with an outlier term, and a beacon not heard scored by the map's
+//! probability of missing it there.
+//!
+//! Per observation of beacon `b` at particle `x`:
+//! - heard with RSSI `z`: `p_b(x) ((1 - eps) N(z; mu_b(x), sd_b(x)) + eps / span)`
+//! - not heard ([`BeaconObs::not_heard`]): `1 - p_b(x)`
+//!
+//! and the update's log-likelihood is tempered, `temper * sum ln(...)`:
+//! consecutive readings of a filtered RSSI are far from independent, and
+//! a full-strength product makes the cloud collapse on a few particles.
+//!
+//! Requires: observation indices `< map.n_beacons` (others are skipped),
+//! `0 <= outlier_weight < 1`, `span > 0`, `0 < temper <= 1`.
+//!
+//! Reference: Ferris, Haehnel and Fox, RSS 2006 (GP likelihood); the
+//! `z_rand` mixture of Probabilistic Robotics section 6.3; tempered
+//! likelihoods as in C. Stachniss et al. and the power posteriors of
+//! Friel and Pettitt 2008.
+
+use std::sync::Arc;
+
+use super::fastmath::{self, approx};
+use super::measurement::{BeaconObs, MeasurementModel};
+use super::Particles;
+use crate::error::{positive, Error, Result};
+use crate::radiomap::RssiMap;
+use crate::Point2;
+
+/// Per cell and beacon: `[mu, -1 / 2 sd^2, p (1 - eps) / (sd sqrt 2pi), p eps / span]`.
+type Cell = [f32; 4];
+
+/// The radio-map likelihood (see the module docs).
+#[derive(Debug, Clone)]
+pub struct RadioMapLikelihood {
+    map: Arc<RssiMap>,
+    /// Beacon-major tables of [`Cell`] for heard readings.
+    heard: Vec<Cell>,
+    /// Beacon-major `1 - p` for beacons not heard.
+    missed: Vec<f32>,
+    temper: f64,
+}
+
+/// Particles per block in [`RadioMapLikelihood::weigh`].
+const BLOCK: usize = 512;
+/// Factors multiplied before one `ln` (each is at least about
+/// `P_MIN eps / span` ~ 1e-5, so 16 stay far from underflow).
+const GROUP: usize = 16;
+
+impl RadioMapLikelihood {
+    /// The model on `map`. Errors: parameters out of range.
+    pub fn new(map: Arc<RssiMap>, outlier_weight: f64, span_db: f64, temper: f64) -> Result<Self> {
+        crate::error::non_negative("outlier_weight", outlier_weight)?;
+        if outlier_weight >= 1.0 {
+            return Err(Error::InvalidParameter { name: "outlier_weight", value: outlier_weight.to_string(), why: "must be < 1" });
+        }
+        positive("outlier_span_db", span_db)?;
+        positive("temper", temper)?;
+        if temper > 1.0 {
+            return Err(Error::InvalidParameter { name: "temper", value: temper.to_string(), why: "must be in (0, 1]" });
+        }
+        let mut heard = Vec::with_capacity(map.cells() * map.n_beacons);
+        let mut missed = Vec::with_capacity(map.cells() * map.n_beacons);
+        let norm = (2.0 * std::f64::consts::PI).sqrt();
+        for b in 0..map.n_beacons {
+            let (mean, sd, p) = map.layer(b);
+            for ((&mu, &s), &ph) in mean.iter().zip(sd).zip(p) {
+                let (s, ph) = (s as f64, ph as f64);
+                heard.push([mu, (-0.5 / (s * s)) as f32, (ph * (1.0 - outlier_weight) / (s * norm)) as f32, (ph * outlier_weight / span_db) as f32]);
+                missed.push((1.0 - ph) as f32);
+            }
+        }
+        Ok(RadioMapLikelihood { map, heard, missed, temper })
+    }
+
+    /// The map.
+    pub fn map(&self) -> &Arc<RssiMap> {
+        &self.map
+    }
+
+    /// The tempering exponent.
+    pub fn temper(&self) -> f64 {
+        self.temper
+    }
+
+    /// The likelihood factor of one observation at cell `c`.
+    #[inline(always)]
+    fn factor(&self, o: &BeaconObs, c: usize) -> f64 {
+        let i = o.index * self.map.cells() + c;
+        if o.heard() {
+            let [mu, k, hit, rand] = self.heard[i];
+            let e = o.rssi_dbm - mu as f64;
+            hit as f64 * approx::exp_neg_approx(k as f64 * e * e) + rand as f64
+        } else {
+            self.missed[i] as f64
+        }
+    }
+
+    /// True when the observation can be scored.
+    fn usable(&self, o: &BeaconObs) -> bool {
+        o.index < self.map.n_beacons && (o.rssi_dbm.is_finite() || !o.heard())
+    }
+}
+
+impl MeasurementModel for RadioMapLikelihood {
+    /// In the operations and order of [`RadioMapLikelihood::weigh`], so the
+    /// two agree bit for bit.
+    fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64 {
+        let (c, _) = self.map.cell(Point2::new(x, y));
+        let mut total = 0.0;
+        let usable: Vec<&BeaconObs> = obs.iter().filter(|o| self.usable(o)).collect();
+        for group in usable.chunks(GROUP) {
+            let mut prod = 1.0;
+            for o in group {
+                prod *= self.factor(o, c);
+            }
+            total += approx::ln_approx(prod);
+        }
+        self.temper * total
+    }
+
+    fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
+        let n = p.len();
+        let usable: Vec<BeaconObs> = obs.iter().filter(|o| self.usable(o)).copied().collect();
+        map_weigh(self, &p.x[..n], &p.y[..n], &mut p.log_w[..n], &usable);
+    }
+}
+
+fastmath::multiversion! {
+    /// The block loop of [`RadioMapLikelihood::weigh`]: each particle's cell
+    /// once per block, then per observation a gather and a few flops.
+    fn map_weigh(m: &RadioMapLikelihood, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
+        let mut cells = [0usize; BLOCK];
+        let mut acc = [0.0f64; BLOCK];
+        let mut prod = [1.0f64; BLOCK];
+        for ((xb, yb), wb) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(lws.chunks_mut(BLOCK)) {
+            let len = wb.len();
+            for ((c, &x), &y) in cells.iter_mut().zip(xb).zip(yb) {
+                *c = m.map.cell(Point2::new(x, y)).0;
+            }
+            let acc = &mut acc[..len];
+            acc.fill(0.0);
+            for group in obs.chunks(GROUP) {
+                let prod = &mut prod[..len];
+                prod.fill(1.0);
+                for o in group {
+                    for (p, &c) in prod.iter_mut().zip(&cells[..len]) {
+                        *p *= m.factor(o, c);
+                    }
+                }
+                for (a, &p) in acc.iter_mut().zip(prod.iter()) {
+                    *a += approx::ln_approx(p);
+                }
+            }
+            for (w, &a) in wb.iter_mut().zip(acc.iter()) {
+                *w += m.temper * a;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::PathLossModel;
+
+    fn map() -> Arc<RssiMap> {
+        // 4 x 3 cells of 1 m, two beacons; beacon 1 rarely heard at x = 0.
+        let mut mean = Vec::new();
+        let mut p = Vec::new();
+        for b in 0..2 {
+            for _y in 0..3 {
+                for x in 0..4 {
+                    mean.push(-50.0 - 5.0 * x as f32 - 10.0 * b as f32);
+                    p.push(if b == 1 && x == 0 { 0.1 } else { 0.95 });
+                }
+            }
+        }
+        Arc::new(RssiMap::from_grid(Point2::new(0.0, 0.0), 1.0, 4, 3, 2, mean, vec![2.0; 24], p).unwrap())
+    }
+
+    fn obs(index: usize, rssi: f64) -> BeaconObs {
+        BeaconObs { index, beacon: Point2::new(0.0, 0.0), dz_m: 0.0, rssi_dbm: rssi, range_m: 1.0, model: PathLossModel::DEFAULT }
+    }
+
+    #[test]
+    fn hand_computed_heard_and_not_heard() {
+        let m = RadioMapLikelihood::new(map(), 0.05, 60.0, 1.0).unwrap();
+        // Cell (2, 1): beacon 0 expects -60; a reading of -63 is 1.5 sd off.
+        let g = 0.95 * (0.95 * (-0.5f64 * 1.5 * 1.5).exp() / (2.0 * (2.0 * std::f64::consts::PI).sqrt()) + 0.05 / 60.0);
+        let ll = m.log_likelihood(2.1, 0.9, &[obs(0, -63.0)]);
+        assert!((ll - g.ln()).abs() < 1e-6, "{ll} vs {}", g.ln());
+        // Not hearing beacon 1 at x = 0 is likely (0.9); at x = 3 unlikely (0.05).
+        let miss = BeaconObs::not_heard(1, Point2::new(0.0, 0.0), PathLossModel::DEFAULT);
+        assert!((m.log_likelihood(0.0, 1.0, &[miss]) - 0.9f64.ln()).abs() < 1e-6);
+        assert!((m.log_likelihood(3.0, 1.0, &[miss]) - 0.05f64.ln()).abs() < 1e-6);
+        // Tempering scales the log-likelihood; unknown beacons are skipped.
+        let half = RadioMapLikelihood::new(map(), 0.05, 60.0, 0.5).unwrap();
+        assert!((half.log_likelihood(2.1, 0.9, &[obs(0, -63.0), obs(7, -60.0)]) - 0.5 * g.ln()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn weigh_is_bit_identical_to_log_likelihood() {
+        let m = RadioMapLikelihood::new(map(), 0.05, 60.0, 0.7).unwrap();
+        let mut o: Vec<BeaconObs> = (0..40).map(|i| obs(i % 2, -55.0 - i as f64)).collect();
+        o.push(BeaconObs::not_heard(1, Point2::new(0.0, 0.0), PathLossModel::DEFAULT));
+        o.push(obs(0, f64::NAN));
+        let mut p = Particles::with_len(1300);
+        for i in 0..p.len() {
+            p.x[i] = -1.0 + 6.0 * (i as f64 * 0.618).fract();
+            p.y[i] = -1.0 + 5.0 * (i as f64 * 0.377).fract();
+            p.log_w[i] = -(i as f64) * 1e-3;
+        }
+        let mut q = p.clone();
+        m.weigh(&mut q, &o);
+        for i in 0..p.len() {
+            let want = p.log_w[i] + m.log_likelihood(p.x[i], p.y[i], &o);
+            assert_eq!(q.log_w[i].to_bits(), want.to_bits(), "particle {i}");
+            assert!(want.is_finite());
+        }
+    }
+
+    #[test]
+    fn validates() {
+        assert!(RadioMapLikelihood::new(map(), 1.0, 60.0, 1.0).is_err());
+        assert!(RadioMapLikelihood::new(map(), 0.1, 0.0, 1.0).is_err());
+        assert!(RadioMapLikelihood::new(map(), 0.1, 60.0, 0.0).is_err());
+        assert!(RadioMapLikelihood::new(map(), 0.1, 60.0, 1.5).is_err());
+    }
+}
