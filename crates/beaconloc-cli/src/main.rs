@@ -75,6 +75,9 @@ pub enum Command {
     /// Draw a scenario and a poses file: map, walls, beacons, each method's
     /// track against the truth, and the error over time (PNG or SVG).
     Plot(cmd::plot::PlotArgs),
+    /// Learn a radio map from a survey or a recording with poses (`build`)
+    /// and draw it (`plot`).
+    Radiomap(cmd::radiomap::RadioMapArgs),
 }
 
 /// Runs the chosen subcommand.
@@ -98,6 +101,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Supervise(a) => cmd::supervise::run(*a),
         Command::Mcl(a) => cmd::mcl::run(*a),
         Command::Plot(a) => cmd::plot::run(a),
+        Command::Radiomap(a) => cmd::radiomap::run(a),
     }
 }
 

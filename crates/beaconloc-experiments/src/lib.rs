@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 
 pub mod distance;
 pub mod filters;
+pub mod heatmap;
 pub mod kidnap_trials;
 pub mod kidnapped;
 pub mod localization;

@@ -38,6 +38,7 @@ mod error;
 pub mod import;
 mod map;
 mod meta;
+mod radiomap;
 mod read;
 mod report;
 mod scans;
@@ -47,6 +48,7 @@ mod write;
 
 pub use error::IoError;
 pub use map::{read_danis_occ, read_map, read_scenario_map, write_map, MAP_FILE};
+pub use radiomap::{read_radiomap, read_scenario_radiomap, write_radiomap, RADIOMAP_FILE};
 pub use meta::{read_meta, write_meta, ScenarioMeta, META_FILE};
 pub use read::{
     read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_truth,
@@ -55,4 +57,4 @@ pub use report::LoadReport;
 pub use scans::{read_scans, read_scenario_amcl_poses, write_scans, AMCL_POSES_FILE, SCANS_FILE};
 pub use simconfig::{parse_sim_config, read_sim_config, SimFile};
 pub use simmeta::{read_sim_meta, write_sim_meta, BeaconTruthMeta, KidnapMeta, RoomMeta, SimMeta};
-pub use write::{format_f64, write_beacons, write_poses, write_scenario};
+pub use write::{format_f64, write_beacons, write_fingerprints, write_poses, write_scenario};

@@ -152,6 +152,19 @@ pub(crate) fn write_atomic(path: &Path, header: &[&str], body: impl FnOnce(&mut 
     prepare(path, header, body)?.commit()
 }
 
+/// Writes the survey rows `rows` (beacons named by `beacons`' ids) as a
+/// `fingerprints.csv` file at `path`, atomically.
+pub fn write_fingerprints(path: &Path, beacons: &[Beacon], rows: &[beaconloc::FingerprintRow]) -> Result<()> {
+    write_atomic(path, &["x", "y", "beacon", "rssi"], |w| {
+        let ids = check_beacon_ids(w, beacons)?;
+        for f in rows {
+            let row = [w.num("x", f.x_m)?, w.num("y", f.y_m)?, beacon_id(w, &ids, f.beacon)?.to_string(), w.num("rssi", f.rssi_dbm)?];
+            w.row(&row)?;
+        }
+        Ok(())
+    })
+}
+
 /// Checks the ids are writable and unique; returns them by index.
 fn check_beacon_ids<'a>(w: &RowWriter, beacons: &'a [Beacon]) -> Result<Vec<&'a str>> {
     let mut seen: HashMap<&str, usize> = HashMap::new();

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
+use beaconloc::pipeline::Method;
+
 use super::common::{self, usage, BagArgs, FilterList, MethodList, Tuning};
 
 #[derive(Debug, Args)]
@@ -35,6 +37,13 @@ pub struct LocateArgs {
     /// weaker by the wall's attenuation.
     #[arg(long)]
     pub walls: bool,
+    /// The particle filter's measurement model: `auto` uses
+    /// SCENARIO/radiomap.csv when there is one, else fits a radio map on
+    /// SCENARIO/fingerprints.csv and keeps it if it predicts held-out survey
+    /// readings better than path loss (stderr says which was chosen);
+    /// `off` always uses path loss; a file path uses that radio map.
+    #[arg(long, value_name = "auto|off|FILE", default_value = "auto")]
+    pub radio_map: String,
     #[command(flatten)]
     pub tuning: Tuning,
     /// SCENARIO may also be a bag (MCAP file, rosbag2 folder, ROS 1 .bag).
@@ -62,6 +71,18 @@ pub fn run(a: LocateArgs) -> Result<()> {
         }
     }
     let models = common::models_for(&s, choice);
+    if a.method.0.contains(&Method::ParticleFilter) {
+        if a.walls {
+            if a.radio_map != "auto" && a.radio_map != "off" {
+                return Err(usage("--walls and --radio-map FILE: a radio map already holds the walls; give one of them"));
+            }
+            eprintln!("measurement model: path loss through the walls (--walls)");
+        } else if let Some(map) = common::radio_map_for(&a.scenario, &a.radio_map, &s, &models, &configs[0])? {
+            for c in &mut configs {
+                c.pf.radio_map = Some(map.clone());
+            }
+        }
+    }
     let poses = common::run_all(&s, &a.method.0, &configs, &models)?;
     let out = a.out.unwrap_or_else(|| common::default_poses_path(&a.scenario));
     beaconloc_io::write_poses(&out, &poses).with_context(|| format!("writing {}", out.display()))?;

@@ -12,6 +12,7 @@ pub mod import;
 pub mod locate;
 pub mod mcl;
 pub mod plot;
+pub mod radiomap;
 pub mod record;
 #[cfg(feature = "ros")]
 pub mod ros;

@@ -7,12 +7,15 @@
 //! - heard with RSSI `z`: `p_b(x) ((1 - eps) N(z; mu_b(x), sd_b(x)) + eps / span)`
 //! - not heard ([`BeaconObs::not_heard`]): `1 - p_b(x)`
 //!
-//! and the update's log-likelihood is tempered, `temper * sum ln(...)`:
-//! consecutive readings of a filtered RSSI are far from independent, and
-//! a full-strength product makes the cloud collapse on a few particles.
+//! and the update's log-likelihood is tempered, `tau * sum ln(...)` with
+//! `tau = min(1, budget / n)` for `n` beacons heard: consecutive readings of
+//! a filtered RSSI are far from independent, and a map's errors add up over
+//! many beacons, so a full-strength product over thirty beacons makes the
+//! cloud collapse on a few particles. An update weighs at most `budget`
+//! beacons' worth of evidence.
 //!
 //! Requires: observation indices `< map.n_beacons` (others are skipped),
-//! `0 <= outlier_weight < 1`, `span > 0`, `0 < temper <= 1`.
+//! `0 <= outlier_weight < 1`, `span > 0`, `budget > 0`.
 //!
 //! Reference: Ferris, Haehnel and Fox, RSS 2006 (GP likelihood); the
 //! `z_rand` mixture of Probabilistic Robotics section 6.3; tempered
@@ -39,7 +42,7 @@ pub struct RadioMapLikelihood {
     heard: Vec<Cell>,
     /// Beacon-major `1 - p` for beacons not heard.
     missed: Vec<f32>,
-    temper: f64,
+    budget: f64,
 }
 
 /// Particles per block in [`RadioMapLikelihood::weigh`].
@@ -50,15 +53,15 @@ const GROUP: usize = 16;
 
 impl RadioMapLikelihood {
     /// The model on `map`. Errors: parameters out of range.
-    pub fn new(map: Arc<RssiMap>, outlier_weight: f64, span_db: f64, temper: f64) -> Result<Self> {
+    pub fn new(map: Arc<RssiMap>, outlier_weight: f64, span_db: f64, budget: f64) -> Result<Self> {
         crate::error::non_negative("outlier_weight", outlier_weight)?;
         if outlier_weight >= 1.0 {
             return Err(Error::InvalidParameter { name: "outlier_weight", value: outlier_weight.to_string(), why: "must be < 1" });
         }
         positive("outlier_span_db", span_db)?;
-        positive("temper", temper)?;
-        if temper > 1.0 {
-            return Err(Error::InvalidParameter { name: "temper", value: temper.to_string(), why: "must be in (0, 1]" });
+        positive("budget", budget)?;
+        if budget > 1e6 {
+            return Err(Error::InvalidParameter { name: "budget", value: budget.to_string(), why: "must be at most 1e6 beacons" });
         }
         let mut heard = Vec::with_capacity(map.cells() * map.n_beacons);
         let mut missed = Vec::with_capacity(map.cells() * map.n_beacons);
@@ -71,7 +74,7 @@ impl RadioMapLikelihood {
                 missed.push((1.0 - ph) as f32);
             }
         }
-        Ok(RadioMapLikelihood { map, heard, missed, temper })
+        Ok(RadioMapLikelihood { map, heard, missed, budget })
     }
 
     /// The map.
@@ -79,9 +82,16 @@ impl RadioMapLikelihood {
         &self.map
     }
 
-    /// The tempering exponent.
-    pub fn temper(&self) -> f64 {
-        self.temper
+    /// The evidence budget, in beacons per update.
+    pub fn budget(&self) -> f64 {
+        self.budget
+    }
+
+    /// The tempering exponent for the observations `obs`:
+    /// `min(1, budget / beacons heard)`.
+    pub fn temper(&self, obs: &[BeaconObs]) -> f64 {
+        let heard = obs.iter().filter(|o| o.heard() && self.usable(o)).count();
+        (self.budget / heard.max(1) as f64).min(1.0)
     }
 
     /// The likelihood factor of one observation at cell `c`.
@@ -117,20 +127,21 @@ impl MeasurementModel for RadioMapLikelihood {
             }
             total += approx::ln_approx(prod);
         }
-        self.temper * total
+        self.temper(obs) * total
     }
 
     fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
         let n = p.len();
         let usable: Vec<BeaconObs> = obs.iter().filter(|o| self.usable(o)).copied().collect();
-        map_weigh(self, &p.x[..n], &p.y[..n], &mut p.log_w[..n], &usable);
+        let temper = self.temper(&usable);
+        map_weigh(self, temper, &p.x[..n], &p.y[..n], &mut p.log_w[..n], &usable);
     }
 }
 
 fastmath::multiversion! {
     /// The block loop of [`RadioMapLikelihood::weigh`]: each particle's cell
     /// once per block, then per observation a gather and a few flops.
-    fn map_weigh(m: &RadioMapLikelihood, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
+    fn map_weigh(m: &RadioMapLikelihood, temper: f64, xs: &[f64], ys: &[f64], lws: &mut [f64], obs: &[BeaconObs]) {
         let mut cells = [0usize; BLOCK];
         let mut acc = [0.0f64; BLOCK];
         let mut prod = [1.0f64; BLOCK];
@@ -154,7 +165,7 @@ fastmath::multiversion! {
                 }
             }
             for (w, &a) in wb.iter_mut().zip(acc.iter()) {
-                *w += m.temper * a;
+                *w += temper * a;
             }
         }
     }
@@ -195,9 +206,13 @@ mod tests {
         let miss = BeaconObs::not_heard(1, Point2::new(0.0, 0.0), PathLossModel::DEFAULT);
         assert!((m.log_likelihood(0.0, 1.0, &[miss]) - 0.9f64.ln()).abs() < 1e-6);
         assert!((m.log_likelihood(3.0, 1.0, &[miss]) - 0.05f64.ln()).abs() < 1e-6);
-        // Tempering scales the log-likelihood; unknown beacons are skipped.
+        // A budget of half a beacon halves the log-likelihood; unknown
+        // beacons are skipped; two beacons heard on a budget of one: 1/2.
         let half = RadioMapLikelihood::new(map(), 0.05, 60.0, 0.5).unwrap();
         assert!((half.log_likelihood(2.1, 0.9, &[obs(0, -63.0), obs(7, -60.0)]) - 0.5 * g.ln()).abs() < 1e-6);
+        let one = RadioMapLikelihood::new(map(), 0.05, 60.0, 1.0).unwrap();
+        let two = [obs(0, -63.0), obs(0, -63.0), miss];
+        assert!((one.log_likelihood(2.1, 0.9, &two) - 0.5 * (2.0 * g.ln() + 0.05f64.ln())).abs() < 1e-6);
     }
 
     #[test]
@@ -226,6 +241,6 @@ mod tests {
         assert!(RadioMapLikelihood::new(map(), 1.0, 60.0, 1.0).is_err());
         assert!(RadioMapLikelihood::new(map(), 0.1, 0.0, 1.0).is_err());
         assert!(RadioMapLikelihood::new(map(), 0.1, 60.0, 0.0).is_err());
-        assert!(RadioMapLikelihood::new(map(), 0.1, 60.0, 1.5).is_err());
+        assert!(RadioMapLikelihood::new(map(), 0.1, 60.0, f64::NAN).is_err());
     }
 }

@@ -61,7 +61,7 @@ impl BleModel {
                 LikelihoodChoice::Rssi { outlier_weight, .. } => outlier_weight,
                 LikelihoodChoice::Range { .. } => super::config::OUTLIER_WEIGHT,
             };
-            return Ok(BleModel::RadioMap(Box::new(RadioMapLikelihood::new(map.clone(), eps, OUTLIER_SPAN_DB, pf.radio_map_temper)?)));
+            return Ok(BleModel::RadioMap(Box::new(RadioMapLikelihood::new(map.clone(), eps, OUTLIER_SPAN_DB, pf.radio_map_budget)?)));
         }
         Ok(match pf.likelihood {
             LikelihoodChoice::Range { sigma_m, sigma_rel } => BleModel::Range(RangeGaussian::new(sigma_m, sigma_rel)?),

@@ -269,17 +269,18 @@ pub struct PfSettings {
     /// and `likelihood`'s own model is not used. Excludes `walls` and
     /// `detection_floor_dbm` (the map holds both).
     pub radio_map: Option<std::sync::Arc<crate::radiomap::RssiMap>>,
-    /// The radio-map likelihood's tempering exponent, in (0, 1].
-    pub radio_map_temper: f64,
+    /// The radio-map likelihood's evidence budget, in beacons per update
+    /// (see [`crate::pf::RadioMapLikelihood`]), > 0.
+    pub radio_map_budget: f64,
 }
 
 /// Weight of the RSSI likelihoods' uniform outlier term `locate` uses.
 pub const OUTLIER_WEIGHT: f64 = 0.05;
 
-/// The radio-map likelihood's tempering exponent `locate` uses: chosen on
-/// the simulator's presets (`beaconloc experiment radiomap`), never on the
-/// recordings it is checked on.
-pub const RADIO_MAP_TEMPER: f64 = 0.5;
+/// The radio-map likelihood's evidence budget `locate` uses, in beacons
+/// per update: chosen on the simulator's presets (`beaconloc experiment
+/// radiomap`), never on the recordings it is checked on.
+pub const RADIO_MAP_BUDGET: f64 = 3.0;
 
 /// Everything [`super::locate`] needs besides the scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -331,7 +332,7 @@ impl Default for LocateConfig {
                 walls: None,
                 detection_floor_dbm: None,
                 radio_map: None,
-                radio_map_temper: RADIO_MAP_TEMPER,
+                radio_map_budget: RADIO_MAP_BUDGET,
             },
         }
     }
@@ -364,8 +365,8 @@ impl LocateConfig {
                 why: "a radio map already holds the walls and where beacons are heard: use one or the other",
             });
         }
-        if !(self.pf.radio_map_temper > 0.0 && self.pf.radio_map_temper <= 1.0) {
-            return Err(Error::InvalidParameter { name: "radio_map_temper", value: self.pf.radio_map_temper.to_string(), why: "must be in (0, 1]" });
+        if !(self.pf.radio_map_budget > 0.0 && self.pf.radio_map_budget <= 1e6) {
+            return Err(Error::InvalidParameter { name: "radio_map_budget", value: self.pf.radio_map_budget.to_string(), why: "must be in (0, 1e6] beacons" });
         }
         Ok(())
     }

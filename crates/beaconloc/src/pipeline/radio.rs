@@ -56,7 +56,7 @@ pub fn choose_model(s: &Scenario, models: &[PathLossModel], cfg: &LocateConfig) 
     Ok(if c.map_wins() {
         ModelChoice { summary: format!("radio map from the survey ({}; {why})", describe(&map)), map: Some(Arc::new(map)), comparison: Some(c) }
     } else {
-        ModelChoice { map: None, comparison: Some(c), summary: format!("path loss (the survey's radio map predicts worse: {why})") }
+        ModelChoice { map: None, comparison: Some(c), summary: format!("path loss (the survey's radio map predicts held-out readings no better: {why})") }
     })
 }
 

@@ -21,6 +21,7 @@
 //! Learning", 2006, algorithm 2.1 and eq. 4.14-4.17 (Matérn kernels).
 
 use crate::error::{Error, Result};
+use crate::pf::fastmath::exp_neg;
 use crate::Point2;
 
 /// Largest number of training points of one fit; larger surveys are
@@ -61,17 +62,18 @@ impl Kernel {
         Kernel::ALL.into_iter().find(|k| k.name() == s)
     }
 
-    /// Correlation at distance `r` for length scale `l`.
+    /// Correlation at distance `r` for length scale `l` (the pipeline's
+    /// fast `exp`, relative error below 1e-15).
     #[inline]
     pub fn corr(self, r: f64, l: f64) -> f64 {
         let u = r / l;
         match self {
-            Kernel::SquaredExponential => (-0.5 * u * u).exp(),
+            Kernel::SquaredExponential => exp_neg(-0.5 * u * u),
             Kernel::Matern32 => {
                 let a = 3f64.sqrt() * u;
-                (1.0 + a) * (-a).exp()
+                (1.0 + a) * exp_neg(-a)
             }
-            Kernel::Exponential => (-u).exp(),
+            Kernel::Exponential => exp_neg(-u),
         }
     }
 }

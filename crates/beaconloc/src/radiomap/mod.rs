@@ -59,8 +59,9 @@ pub const P_MIN: f64 = 0.02;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapConfig {
     /// Grid cell size, m (made coarser when the area would need more than
-    /// [`MAX_CELLS`] cells).
-    pub resolution_m: f64,
+    /// [`MAX_CELLS`] cells); `None`: a third of the survey's typical
+    /// spacing, within 0.15-1 m.
+    pub resolution_m: Option<f64>,
     /// The grid covers the survey and the beacons grown by this margin, m.
     pub margin_m: f64,
     /// Smallest spread a cell may have, dB.
@@ -71,9 +72,10 @@ pub struct MapConfig {
 }
 
 impl Default for MapConfig {
-    /// 0.25 m cells, 2 m margin, 1.5 dB spread floor, prior refit on the survey.
+    /// Cells of a third of the survey's spacing, 2 m margin, 1.5 dB spread
+    /// floor, prior refit on the survey.
     fn default() -> Self {
-        MapConfig { resolution_m: 0.25, margin_m: 2.0, min_sd_db: 1.5, refit_prior: true }
+        MapConfig { resolution_m: None, margin_m: 2.0, min_sd_db: 1.5, refit_prior: true }
     }
 }
 
@@ -214,7 +216,9 @@ impl RssiMap {
     /// Errors: no surveyed points, a point with a different beacon count,
     /// no beacons, or a non-finite position.
     pub fn fit(beacons: &[Beacon], models: &[PathLossModel], points: &[SurveyPoint], cfg: &MapConfig) -> Result<RssiMap> {
-        crate::error::positive("resolution_m", cfg.resolution_m)?;
+        if let Some(r) = cfg.resolution_m {
+            crate::error::positive("resolution_m", r)?;
+        }
         crate::error::non_negative("margin_m", cfg.margin_m)?;
         crate::error::positive("min_sd_db", cfg.min_sd_db)?;
         if beacons.is_empty() || models.len() != beacons.len() {
@@ -235,7 +239,8 @@ impl RssiMap {
             return Err(Error::NonFinite("beacon position"));
         }
         let m = cfg.margin_m;
-        let (origin, res, width, height) = grid_for(Point2::new(lo.x - m, lo.y - m), Point2::new(hi.x + m, hi.y + m), cfg.resolution_m);
+        let resolution = cfg.resolution_m.unwrap_or_else(|| survey::typical_spacing(points).map_or(0.25, |h| (h / 3.0).clamp(0.15, 1.0)));
+        let (origin, res, width, height) = grid_for(Point2::new(lo.x - m, lo.y - m), Point2::new(hi.x + m, hi.y + m), resolution);
         let floor = survey::detection_floor(points);
         let mut map = RssiMap {
             origin,
@@ -248,16 +253,48 @@ impl RssiMap {
             sd: Vec::with_capacity(width * height * beacons.len()),
             p_heard: Vec::with_capacity(width * height * beacons.len()),
         };
-        for (b, beacon) in beacons.iter().enumerate() {
-            let fit = fit_beacon(b, beacon, models[b], points, cfg)?;
-            map.fill_layer(beacon, &fit, points, b, floor, cfg.min_sd_db);
-            map.fits.push(fit.summary);
+        // Beacons are independent: fitted on every core, joined in order,
+        // so the map does not depend on the thread count.
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, beacons.len());
+        let layers: Vec<Result<(BeaconFit, Layer)>> = std::thread::scope(|sc| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let map = &map;
+                    sc.spawn(move || {
+                        (t..beacons.len())
+                            .step_by(threads)
+                            .map(|b| {
+                                let fit = fit_beacon(b, &beacons[b], models[b], points, cfg)?;
+                                let layer = map.layer_of(&beacons[b], &fit, points, b, floor, cfg.min_sd_db);
+                                Ok((b, fit.summary, layer))
+                            })
+                            .collect::<Vec<Result<(usize, BeaconFit, Layer)>>>()
+                    })
+                })
+                .collect();
+            let mut all: Vec<Option<Result<(BeaconFit, Layer)>>> = (0..beacons.len()).map(|_| None).collect();
+            for h in handles {
+                for r in h.join().unwrap_or_else(|_| vec![Err(Error::NotEnoughData("a radio-map worker panicked".into()))]) {
+                    match r {
+                        Ok((b, f, l)) => all[b] = Some(Ok((f, l))),
+                        Err(e) => return vec![Err(e)],
+                    }
+                }
+            }
+            all.into_iter().map(|r| r.unwrap_or_else(|| Err(Error::NotEnoughData("a radio-map layer is missing".into())))).collect()
+        });
+        for r in layers {
+            let (fit, layer) = r?;
+            map.mean.extend(layer.mean);
+            map.sd.extend(layer.sd);
+            map.p_heard.extend(layer.p_heard);
+            map.fits.push(fit);
         }
         Ok(map)
     }
 
-    /// Appends beacon `b`'s grid values.
-    fn fill_layer(&mut self, beacon: &Beacon, fit: &Fitted, points: &[SurveyPoint], b: usize, floor: f64, min_sd: f64) {
+    /// Beacon `b`'s grid values.
+    fn layer_of(&self, beacon: &Beacon, fit: &Fitted, points: &[SurveyPoint], b: usize, floor: f64, min_sd: f64) -> Layer {
         let (w, h) = (self.width, self.height);
         let prior = fit.summary.prior;
         let noise = fit.gp.as_ref().map_or(fit.fallback_sd, |g| g.hyper.noise_db);
@@ -265,6 +302,7 @@ impl RssiMap {
         // The detection prior's spread: the whole residual's.
         let spread = fit.gp.as_ref().map_or(fit.fallback_sd, |g| (g.hyper.signal_db.powi(2) + g.hyper.noise_db.powi(2)).sqrt());
         let heard = survey::HeardSmoother::new(points, b, fit.gp.as_ref().map_or(2.0, |g| g.hyper.length_m.max(1.0)));
+        let mut layer = Layer { mean: Vec::with_capacity(w * h), sd: Vec::with_capacity(w * h), p_heard: Vec::with_capacity(w * h) };
         for iy in 0..h {
             for ix in 0..w {
                 let p = self.cell_center(ix, iy);
@@ -274,15 +312,24 @@ impl RssiMap {
                     (Some(g), Some(v)) => (prior_db + g.mean(p), v.at(ix, iy)),
                     _ => (prior_db, 0.0),
                 };
-                let sd = (noise * noise + var).sqrt().max(min_sd);
+                let extra: f64 = std::env::var("EXTRA").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0);
+                let sd = (noise * noise + var + extra * extra).sqrt().max(min_sd);
                 let p0 = normal_sf((floor - mean) / spread);
                 let ph = heard.at(p, p0).clamp(P_MIN, 1.0 - P_MIN);
-                self.mean.push(mean as f32);
-                self.sd.push(sd as f32);
-                self.p_heard.push(ph as f32);
+                layer.mean.push(mean as f32);
+                layer.sd.push(sd as f32);
+                layer.p_heard.push(ph as f32);
             }
         }
+        layer
     }
+}
+
+/// One beacon's grid values.
+struct Layer {
+    mean: Vec<f32>,
+    sd: Vec<f32>,
+    p_heard: Vec<f32>,
 }
 
 /// One beacon's fit, with the GP kept for the grid.
@@ -357,7 +404,7 @@ struct CoarseVariance {
 
 /// Flops one beacon's variance grid may cost (a triangular solve of the
 /// training points per coarse cell).
-const VARIANCE_BUDGET: f64 = 3e8;
+const VARIANCE_BUDGET: f64 = 3e7;
 
 fn coarse_variance(map: &RssiMap, gp: &Gp) -> CoarseVariance {
     let n = gp.points().len() as f64;
@@ -400,11 +447,16 @@ pub struct Comparison {
 }
 
 impl Comparison {
-    /// True when the map predicts held-out readings better.
+    /// True when the map predicts held-out readings better, by at least
+    /// [`MIN_GAIN_NATS`] per reading.
     pub fn map_wins(&self) -> bool {
-        self.n > 0 && self.map_lpd > self.path_loss_lpd
+        self.n > 0 && self.map_lpd > self.path_loss_lpd + MIN_GAIN_NATS
     }
 }
+
+/// The held-out gain per reading a map must show to replace path loss,
+/// nats: a map that only matches path loss is not worth its grid.
+pub const MIN_GAIN_NATS: f64 = 0.02;
 
 /// Spatial blocks of this size form the cross-validation folds, m.
 const CV_BLOCK_M: f64 = 3.0;
@@ -414,9 +466,11 @@ const CV_FOLDS: usize = 5;
 /// Scores the map against the path-loss model on readings it did not
 /// see: the survey's points are split into [`CV_FOLDS`] folds of
 /// [`CV_BLOCK_M`] blocks; each fold is predicted by a GP fitted (with the
-/// full fit's hyperparameters) on the others, and by `models` with spread
-/// `sigma_db`. Both are scored as the particle filter scores a reading:
-/// a Gaussian mixed with the outlier term `outlier_weight / span_db`.
+/// full fit's hyperparameters) on the others, and by `models`. Both means
+/// are scored with the same spread `sigma_db`, as the path-loss particle
+/// filter scores a reading (a Gaussian mixed with the outlier term
+/// `outlier_weight / span_db`): the comparison is of what each model
+/// expects, not of how confident it claims to be.
 pub fn cross_validate(
     beacons: &[Beacon],
     models: &[PathLossModel],
@@ -449,12 +503,11 @@ pub fn cross_validate(
             for p in test {
                 let Some((v, _)) = p.rssi[b] else { continue };
                 let d = dist(p.at);
-                let (mu, sd) = match (&gp, fit.hyper) {
-                    (Some(g), Some(h)) => (fit.prior.rssi_at(d) + g.mean(p.at), (h.noise_db.powi(2) + g.mean_variance(p.at)).sqrt()),
-                    (_, Some(h)) => (fit.prior.rssi_at(d), (h.noise_db.powi(2) + h.signal_db.powi(2)).sqrt()),
-                    _ => (fit.prior.rssi_at(d), sigma_db),
+                let mu = match &gp {
+                    Some(g) => fit.prior.rssi_at(d) + g.mean(p.at),
+                    None => fit.prior.rssi_at(d),
                 };
-                map_sum += score(v - mu, sd.max(1e-3));
+                map_sum += score(v - mu, sigma_db);
                 pl_sum += score(v - models[b].rssi_at(d), sigma_db);
                 n += 1;
             }

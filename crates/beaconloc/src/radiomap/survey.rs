@@ -133,6 +133,24 @@ pub fn to_fingerprints(points: &[SurveyPoint]) -> Vec<FingerprintRow> {
         .collect()
 }
 
+/// The survey's typical spacing: the median distance from a point to its
+/// nearest neighbour (over at most 400 evenly spread points), m; `None`
+/// with fewer than 2 points.
+pub fn typical_spacing(points: &[SurveyPoint]) -> Option<f64> {
+    if points.len() < 2 {
+        return None;
+    }
+    let step = (points.len() / 400).max(1);
+    let mut nn: Vec<f64> = points
+        .iter()
+        .step_by(step)
+        .map(|p| points.iter().filter(|q| !std::ptr::eq(*q, p)).map(|q| q.at.distance(&p.at)).fold(f64::INFINITY, f64::min))
+        .filter(|d| d.is_finite())
+        .collect();
+    nn.sort_by(f64::total_cmp);
+    nn.get(nn.len() / 2).copied()
+}
+
 /// The weakest RSSI the survey reports, minus 1 dB: the receiver's
 /// sensitivity as far as the survey tells (-100 dBm when it is empty).
 pub fn detection_floor(points: &[SurveyPoint]) -> f64 {
@@ -169,7 +187,7 @@ impl HeardSmoother {
         for t in &self.points {
             let dx = t.at.x - p.x;
             let dy = t.at.y - p.y;
-            let w = t.count * (-(dx * dx + dy * dy) * self.inv_2l2).exp();
+            let w = t.count * crate::pf::fastmath::exp_neg(-(dx * dx + dy * dy) * self.inv_2l2);
             num += w * t.value;
             den += w;
         }

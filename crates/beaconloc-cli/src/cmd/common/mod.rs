@@ -195,6 +195,46 @@ pub fn walls_of(dir: &Path) -> Result<beaconloc::world::FloorPlan> {
     Ok(meta.floor_plan(&path)?)
 }
 
+/// The radio map `--radio-map` asks for (`auto`, `off` or a file; see
+/// `locate --help`), with one line on stderr saying which measurement
+/// model the particle filter will use and why.
+pub fn radio_map_for(
+    scenario: &Path,
+    flag: &str,
+    s: &Scenario,
+    models: &[PathLossModel],
+    cfg: &LocateConfig,
+) -> Result<Option<Arc<beaconloc::radiomap::RssiMap>>> {
+    let loaded = |path: &Path| -> Result<Arc<beaconloc::radiomap::RssiMap>> {
+        let (map, skipped) = beaconloc_io::read_radiomap(path, &s.beacons).with_context(|| format!("reading the radio map {}", path.display()))?;
+        let extra = if skipped > 0 { format!(", {skipped} rows of beacons not in the scenario skipped") } else { String::new() };
+        eprintln!(
+            "measurement model: radio map {} ({} x {} cells of {} m{extra})",
+            path.display(),
+            map.width,
+            map.height,
+            beaconloc_io::format_f64(map.resolution_m)
+        );
+        Ok(Arc::new(map))
+    };
+    match flag {
+        "off" => {
+            eprintln!("measurement model: path loss (--radio-map off)");
+            Ok(None)
+        }
+        "auto" => {
+            let file = scenario.join(beaconloc_io::RADIOMAP_FILE);
+            if scenario.is_dir() && file.is_file() {
+                return loaded(&file).map(Some);
+            }
+            let choice = pipeline::choose_model(s, models, cfg).context("fitting a radio map on fingerprints.csv")?;
+            eprintln!("measurement model: {}", choice.summary);
+            Ok(choice.map)
+        }
+        path => loaded(Path::new(path)).map(Some),
+    }
+}
+
 /// Reads `map` and puts it in every configuration's particle filter.
 pub fn attach_map(configs: &mut [LocateConfig], map: &Path) -> Result<()> {
     let grid = Arc::new(beaconloc_io::read_map(map).with_context(|| format!("reading the map {}", map.display()))?);
