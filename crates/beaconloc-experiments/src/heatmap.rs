@@ -49,6 +49,7 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
 /// other than letters, digits, `-` and `_` replaced by `_`.
 pub fn write_heatmaps(map: &RssiMap, overlay: &Overlay<'_>, dir: &Path) -> Result<Vec<PathBuf>> {
     crate::report::create_dir(dir)?;
+    crate::plot::register_font()?;
     let mut files = Vec::new();
     for (b, beacon) in overlay.beacons.iter().enumerate().take(map.n_beacons) {
         let safe: String = beacon.id.0.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();

@@ -63,7 +63,7 @@ pub use estimate::{Estimate, EstimateKind};
 pub use map::{FreeSpace, MapConstraint, Restricted};
 pub use measurement::{BeaconObs, MeasurementModel, RangeGaussian, RssiLogNormal};
 pub use motion::{AnyMotion, BookOdometry, MotionModel, OdomDelta, RandomWalk, ThesisOdometry};
-pub use radiomap::RadioMapLikelihood;
+pub use radiomap::{MapLikelihoodSource, RadioMapLikelihood};
 pub use walls::RssiThroughWalls;
 pub use resample::{Multinomial, Resampler, ResamplerKind, Residual, Stratified, Systematic};
 pub use config::PfConfig;

@@ -171,6 +171,73 @@ fastmath::multiversion! {
     }
 }
 
+/// Where injected particles come from on a radio map (sensor resetting):
+/// grid cells drawn in proportion to the tempered likelihood of the
+/// update's observations there, a uniform position within the cell, a
+/// uniform heading. The distribution is built on the first draw of an
+/// update, so updates that inject nothing pay nothing.
+///
+/// Reference: S. Lenser and M. Veloso, "Sensor resetting localization for
+/// poorly modelled mobile robots", ICRA 2000; Probabilistic Robotics
+/// section 8.3.5 (drawing from the measurement model).
+pub struct MapLikelihoodSource<'a> {
+    model: &'a RadioMapLikelihood,
+    obs: &'a [BeaconObs],
+    cdf: std::cell::OnceCell<Vec<f64>>,
+}
+
+impl RadioMapLikelihood {
+    /// The sensor-resetting source for the observations `obs`.
+    pub fn source<'a>(&'a self, obs: &'a [BeaconObs]) -> MapLikelihoodSource<'a> {
+        MapLikelihoodSource { model: self, obs, cdf: std::cell::OnceCell::new() }
+    }
+}
+
+impl MapLikelihoodSource<'_> {
+    fn cdf(&self) -> &[f64] {
+        self.cdf.get_or_init(|| {
+            let map = &self.model.map;
+            let usable: Vec<BeaconObs> = self.obs.iter().filter(|o| self.model.usable(o)).copied().collect();
+            let temper = self.model.temper(&usable);
+            let ll: Vec<f64> = (0..map.cells())
+                .map(|c| {
+                    let mut total = 0.0;
+                    for group in usable.chunks(GROUP) {
+                        let prod: f64 = group.iter().map(|o| self.model.factor(o, c)).product();
+                        total += approx::ln_approx(prod);
+                    }
+                    temper * total
+                })
+                .collect();
+            let best = ll.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let mut acc = 0.0;
+            ll.iter()
+                .map(|l| {
+                    acc += fastmath::exp_neg((l - best).min(0.0));
+                    acc
+                })
+                .collect()
+        })
+    }
+}
+
+impl super::ParticleSource for MapLikelihoodSource<'_> {
+    fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> crate::Pose2 {
+        let cdf = self.cdf();
+        let total = cdf.last().copied().unwrap_or(0.0);
+        let map = &self.model.map;
+        let u = rng.random::<f64>() * total;
+        let c = cdf.partition_point(|&v| v <= u).min(map.cells() - 1);
+        let (ix, iy) = (c % map.width, c / map.width);
+        let centre = map.cell_center(ix, iy);
+        let h = map.resolution_m;
+        let x = centre.x + h * (rng.random::<f64>() - 0.5);
+        let y = centre.y + h * (rng.random::<f64>() - 0.5);
+        let t = std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0);
+        crate::Pose2::new(x, y, t)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,6 +301,21 @@ mod tests {
             assert_eq!(q.log_w[i].to_bits(), want.to_bits(), "particle {i}");
             assert!(want.is_finite());
         }
+    }
+
+    #[test]
+    fn the_resetting_source_draws_where_the_readings_fit() {
+        use crate::pf::ParticleSource;
+        let m = RadioMapLikelihood::new(map(), 0.01, 60.0, 5.0).unwrap();
+        // Beacon 0 reads -65, expected at x = 3 (cells -50 - 5x); beacon 1 reads
+        // -75, expected there too (-60 - 5x).
+        let o = [obs(0, -65.0), obs(1, -75.0)];
+        let src = m.source(&o);
+        let mut rng = crate::seeded_rng(4);
+        let xs: Vec<f64> = (0..2000).map(|_| src.sample(&mut rng).x).collect();
+        let near = xs.iter().filter(|x| (**x - 3.0).abs() <= 0.5).count();
+        assert!(near > 1800, "{near} of 2000 near x = 3");
+        assert!(xs.iter().all(|x| (-0.5..=3.5).contains(x)));
     }
 
     #[test]

@@ -280,7 +280,7 @@ pub const OUTLIER_WEIGHT: f64 = 0.05;
 /// The radio-map likelihood's evidence budget `locate` uses, in beacons
 /// per update: chosen on the simulator's presets (`beaconloc experiment
 /// radiomap`), never on the recordings it is checked on.
-pub const RADIO_MAP_BUDGET: f64 = 3.0;
+pub const RADIO_MAP_BUDGET: f64 = 1.5;
 
 /// Everything [`super::locate`] needs besides the scenario.
 #[derive(Debug, Clone, PartialEq)]

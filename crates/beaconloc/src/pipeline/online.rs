@@ -480,7 +480,12 @@ impl PfState {
         );
         self.fresh.iter_mut().for_each(|f| *f = false);
         if self.obs.iter().any(|o| o.heard()) {
-            let outcome = self.pf.update(&self.likelihood, &self.obs, &self.source, &mut self.rng);
+            let outcome = match &self.likelihood {
+                // Sensor resetting: injected particles come from the map's
+                // likelihood of these readings, not from anywhere.
+                BleModel::RadioMap(m) => self.pf.update(&self.likelihood, &self.obs, &m.source(&self.obs), &mut self.rng),
+                _ => self.pf.update(&self.likelihood, &self.obs, &self.source, &mut self.rng),
+            };
             if outcome.recovered {
                 stats.pf_weight_resets += 1;
             }

@@ -55,6 +55,10 @@ pub const MAX_CELLS: usize = 250_000;
 /// makes hearing or missing a beacon impossible.
 pub const P_MIN: f64 = 0.02;
 
+/// [`MapConfig::moving_sd_db`]'s default, dB: chosen on the simulator's
+/// presets (`beaconloc experiment radiomap`), not on recordings.
+pub const MOVING_SD_DB: f64 = 3.0;
+
 /// How [`RssiMap::fit`] builds a map.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapConfig {
@@ -66,6 +70,10 @@ pub struct MapConfig {
     pub margin_m: f64,
     /// Smallest spread a cell may have, dB.
     pub min_sd_db: f64,
+    /// Spread added (in quadrature) to every cell for what a survey of
+    /// parked readings cannot see: a moving receiver's filtered RSSI lags
+    /// its position, and the body and antenna turn with the robot, dB.
+    pub moving_sd_db: f64,
     /// Refit each beacon's log-distance prior on the survey when it has
     /// enough points (else the given model stays the prior).
     pub refit_prior: bool,
@@ -73,9 +81,9 @@ pub struct MapConfig {
 
 impl Default for MapConfig {
     /// Cells of a third of the survey's spacing, 2 m margin, 1.5 dB spread
-    /// floor, prior refit on the survey.
+    /// floor, [`MOVING_SD_DB`], prior refit on the survey.
     fn default() -> Self {
-        MapConfig { resolution_m: None, margin_m: 2.0, min_sd_db: 1.5, refit_prior: true }
+        MapConfig { resolution_m: None, margin_m: 2.0, min_sd_db: 1.5, moving_sd_db: MOVING_SD_DB, refit_prior: true }
     }
 }
 
@@ -221,6 +229,7 @@ impl RssiMap {
         }
         crate::error::non_negative("margin_m", cfg.margin_m)?;
         crate::error::positive("min_sd_db", cfg.min_sd_db)?;
+        crate::error::non_negative("moving_sd_db", cfg.moving_sd_db)?;
         if beacons.is_empty() || models.len() != beacons.len() {
             return Err(Error::InvalidParameter { name: "models", value: models.len().to_string(), why: "need one model per beacon, at least one beacon" });
         }
@@ -265,7 +274,7 @@ impl RssiMap {
                             .step_by(threads)
                             .map(|b| {
                                 let fit = fit_beacon(b, &beacons[b], models[b], points, cfg)?;
-                                let layer = map.layer_of(&beacons[b], &fit, points, b, floor, cfg.min_sd_db);
+                                let layer = map.layer_of(&beacons[b], &fit, points, b, floor, cfg);
                                 Ok((b, fit.summary, layer))
                             })
                             .collect::<Vec<Result<(usize, BeaconFit, Layer)>>>()
@@ -294,7 +303,8 @@ impl RssiMap {
     }
 
     /// Beacon `b`'s grid values.
-    fn layer_of(&self, beacon: &Beacon, fit: &Fitted, points: &[SurveyPoint], b: usize, floor: f64, min_sd: f64) -> Layer {
+    fn layer_of(&self, beacon: &Beacon, fit: &Fitted, points: &[SurveyPoint], b: usize, floor: f64, cfg: &MapConfig) -> Layer {
+        let (min_sd, extra_sd) = (cfg.min_sd_db, cfg.moving_sd_db);
         let (w, h) = (self.width, self.height);
         let prior = fit.summary.prior;
         let noise = fit.gp.as_ref().map_or(fit.fallback_sd, |g| g.hyper.noise_db);
@@ -312,8 +322,7 @@ impl RssiMap {
                     (Some(g), Some(v)) => (prior_db + g.mean(p), v.at(ix, iy)),
                     _ => (prior_db, 0.0),
                 };
-                let extra: f64 = std::env::var("EXTRA").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0);
-                let sd = (noise * noise + var + extra * extra).sqrt().max(min_sd);
+                let sd = (noise * noise + var + extra_sd * extra_sd).sqrt().max(min_sd);
                 let p0 = normal_sf((floor - mean) / spread);
                 let ph = heard.at(p, p0).clamp(P_MIN, 1.0 - P_MIN);
                 layer.mean.push(mean as f32);

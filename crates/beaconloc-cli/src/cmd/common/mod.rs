@@ -209,11 +209,11 @@ pub fn radio_map_for(
         let (map, skipped) = beaconloc_io::read_radiomap(path, &s.beacons).with_context(|| format!("reading the radio map {}", path.display()))?;
         let extra = if skipped > 0 { format!(", {skipped} rows of beacons not in the scenario skipped") } else { String::new() };
         eprintln!(
-            "measurement model: radio map {} ({} x {} cells of {} m{extra})",
+            "measurement model: radio map {} ({} x {} cells of {:.2} m{extra})",
             path.display(),
             map.width,
             map.height,
-            beaconloc_io::format_f64(map.resolution_m)
+            map.resolution_m
         );
         Ok(Arc::new(map))
     };
