@@ -110,6 +110,14 @@ pub fn row_trial(seed: u64, dest: Destination) -> Result<Trial> {
     run(seed, cfg)
 }
 
+/// A drive through [`sim::room_row`] without the kidnapping (the route of
+/// its trials), for the building's self-survey.
+pub fn row_drive(seed: u64) -> Result<Trial> {
+    let mut cfg = sim::room_row()?;
+    cfg.route.kidnaps.clear();
+    run(seed, cfg)
+}
+
 /// The tour of room `k`'s six points, then out through its door into the
 /// corridor and in through room `next`'s door.
 fn tour_and_cross(k: usize, next: usize) -> Vec<(f64, f64)> {

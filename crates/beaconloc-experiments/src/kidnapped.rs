@@ -13,6 +13,8 @@
 //! | `ble-pf` | the BLE particle filter alone (RSSI likelihood through the walls, odometry, map) |
 //! | `fused` | [`beaconloc::amcl::FusedLocalizer`]: laser and BLE weigh the same particles, recovery draws from the BLE posterior |
 //! | `amcl+supervisor` | `amcl` watched by [`beaconloc::amcl::supervisor::Supervisor`], which sends `/initialpose` at the BLE fix when they disagree |
+//! | `ble-pf-radiomap` | `ble-pf` on a radio map the robot learned itself (no walls given): one laser-localized drive per building, its confident poses only |
+//! | `fused-radiomap` | `fused` with that radio map as its BLE likelihood |
 //!
 //! Per method: success rate (recovered: error below 0.5 m and staying
 //! there to the end, at least 10 s), time to recover, error after
@@ -34,7 +36,10 @@ use beaconloc::world::grid::OccupancyGrid;
 use beaconloc::world::FloorPlan;
 use beaconloc::{OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 
-use crate::kidnap_trials::{kidnap_trial, normal_drive, row_trial, Destination, Trial};
+use beaconloc::radiomap::survey::{self, TrustedPose};
+use beaconloc::radiomap::{MapConfig, RssiMap};
+
+use crate::kidnap_trials::{kidnap_trial, normal_drive, row_drive, row_trial, Destination, Trial};
 use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
 use crate::recovery::{errors_against, median_with_failures, recovery, Recovery};
 use crate::report::{self, fixed, md_table, num, Csv};
@@ -53,11 +58,16 @@ pub enum MethodKey {
     Fused,
     /// Laser MCL re-initialized by the supervisor.
     Supervised,
+    /// BLE particle filter alone on the self-surveyed radio map.
+    BlePfMap,
+    /// Laser and BLE fused, BLE on the self-surveyed radio map.
+    FusedMap,
 }
 
 impl MethodKey {
     /// Every method, in report order.
-    pub const ALL: [MethodKey; 5] = [MethodKey::Amcl, MethodKey::AmclRecovery, MethodKey::BlePf, MethodKey::Fused, MethodKey::Supervised];
+    pub const ALL: [MethodKey; 7] =
+        [MethodKey::Amcl, MethodKey::AmclRecovery, MethodKey::BlePf, MethodKey::Fused, MethodKey::Supervised, MethodKey::BlePfMap, MethodKey::FusedMap];
 
     /// Short name for files and tables.
     pub fn key(self) -> &'static str {
@@ -67,6 +77,8 @@ impl MethodKey {
             MethodKey::BlePf => "ble-pf",
             MethodKey::Fused => "fused",
             MethodKey::Supervised => "amcl+supervisor",
+            MethodKey::BlePfMap => "ble-pf-radiomap",
+            MethodKey::FusedMap => "fused-radiomap",
         }
     }
 
@@ -78,6 +90,8 @@ impl MethodKey {
             MethodKey::BlePf => "BLE particle filter alone",
             MethodKey::Fused => "laser + BLE fused",
             MethodKey::Supervised => "laser AMCL + BLE supervisor",
+            MethodKey::BlePfMap => "BLE particle filter alone, self-surveyed radio map",
+            MethodKey::FusedMap => "laser + BLE fused, self-surveyed radio map",
         }
     }
 
@@ -88,6 +102,8 @@ impl MethodKey {
             MethodKey::BlePf => colors::BLUE,
             MethodKey::Fused => colors::GREEN,
             MethodKey::Supervised => colors::PURPLE,
+            MethodKey::BlePfMap => colors::CYAN,
+            MethodKey::FusedMap => colors::OLIVE,
         }
     }
 }
@@ -163,11 +179,13 @@ pub struct Prepared<'a> {
     grid: Arc<OccupancyGrid>,
     field: LikelihoodField,
     walls: Arc<FloorPlan>,
+    radio_map: Option<Arc<RssiMap>>,
 }
 
 impl<'a> Prepared<'a> {
-    /// Prepares `trial` for [`run_method`].
-    pub fn new(trial: &'a Trial) -> Result<Self> {
+    /// Prepares `trial` for [`run_method`]; `radio_map` is the building's
+    /// self-surveyed map for the `*-radiomap` methods.
+    pub fn new(trial: &'a Trial, radio_map: Option<Arc<RssiMap>>) -> Result<Self> {
         let grid = Arc::new(trial.map.clone());
         Ok(Prepared {
             trial,
@@ -176,15 +194,22 @@ impl<'a> Prepared<'a> {
             field: LikelihoodField::new(&grid, LikelihoodFieldConfig::default())?,
             grid,
             walls: Arc::new(trial.cfg.floor_plan.clone()),
+            radio_map,
         })
     }
 }
 
-/// The BLE side's settings: `beaconloc locate`'s defaults with the walls
-/// (the floor plan the map came from) and the map, and `seed`.
-fn ble_config(p: &Prepared, seed: u64) -> Result<LocateConfig> {
+/// The BLE side's settings: `beaconloc locate`'s defaults with the map
+/// and `seed`, and either the walls (the floor plan the map came from) or,
+/// for the `*-radiomap` methods, the self-surveyed radio map instead.
+fn ble_config(p: &Prepared, seed: u64, method: MethodKey) -> Result<LocateConfig> {
     let mut c = LocateConfig::default();
-    c.pf.walls = Some(p.walls.clone());
+    if matches!(method, MethodKey::BlePfMap | MethodKey::FusedMap) {
+        let map = p.radio_map.clone().ok_or_else(|| Error::NotEnoughData("no self-surveyed radio map for this building".into()))?;
+        c.pf.radio_map = Some(map);
+    } else {
+        c.pf.walls = Some(p.walls.clone());
+    }
     c.pf.map = Some(p.grid.clone());
     c.pf.seed = seed;
     // Half the CLI's 2000: the walls make the BLE likelihood the cost of
@@ -222,7 +247,7 @@ pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_
     let trial = p.trial;
     let s = &trial.scenario;
     let models = &p.models;
-    let mut ble = ble_config(p, seed)?;
+    let mut ble = ble_config(p, seed, method)?;
     if start == Start::Known {
         // The BLE side knows the start as well as the laser side does.
         ble.pf.initial_pose = Some((trial.cfg.route.start, 0.2, 0.1));
@@ -230,7 +255,7 @@ pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_
     let mut poses = Vec::new();
     let mut reinits = Vec::new();
     match method {
-        MethodKey::BlePf => {
+        MethodKey::BlePf | MethodKey::BlePfMap => {
             let mut loc = OnlineLocator::new(&s.beacons, models, &[], Method::ParticleFilter, &ble, true)?;
             for &e in &p.events {
                 match e {
@@ -240,7 +265,7 @@ pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_
                 }
             }
         }
-        MethodKey::Amcl | MethodKey::AmclRecovery | MethodKey::Fused => {
+        MethodKey::Amcl | MethodKey::AmclRecovery | MethodKey::Fused | MethodKey::FusedMap => {
             let (mode, rec) = match method {
                 MethodKey::Amcl => (FusionMode::LaserOnly, false),
                 MethodKey::AmclRecovery => (FusionMode::LaserOnly, true),
@@ -392,8 +417,8 @@ fn method_seed(seed: u64) -> u64 {
 
 /// Every method on `trial` from `start` (the BLE filter's run shared with
 /// the supervisor).
-fn run_all(trial: &Trial, start: Start, seed: u64) -> Result<Vec<Run>> {
-    let p = Prepared::new(trial)?;
+fn run_all(trial: &Trial, start: Start, seed: u64, radio_map: Option<Arc<RssiMap>>) -> Result<Vec<Run>> {
+    let p = Prepared::new(trial, radio_map)?;
     let ble = run_method(&p, MethodKey::BlePf, start, seed, None)?;
     MethodKey::ALL
         .iter()
@@ -416,7 +441,42 @@ enum JobResult {
     Drive(Vec<Run>, f64),
 }
 
-fn run_job(job: Job) -> Result<JobResult> {
+/// The self-surveyed radio maps, per building.
+#[derive(Clone)]
+pub struct LearnedMaps {
+    /// kidnap-twins'.
+    pub twins: Arc<RssiMap>,
+    /// room-row's (`None` when no room-row trial runs).
+    pub row: Option<Arc<RssiMap>>,
+}
+
+/// The simulation seed of the drive each building's radio map is learned
+/// from (never a trial's).
+pub const SURVEY_SEED: u64 = 77_777;
+/// Largest position std of a laser pose the self-survey learns from, m.
+pub const SURVEY_MAX_STD_M: f64 = 0.15;
+
+/// A building's radio map learned as a robot would: laser AMCL (nav2
+/// defaults, known start) over one normal drive, its poses with a position
+/// std of at most [`SURVEY_MAX_STD_M`] labelling each 1-s window of the
+/// drive's RSSI, fitted over the drive's calibrated path-loss models. No
+/// truth is used.
+pub fn learn_map(drive: &Trial) -> Result<(Arc<RssiMap>, usize)> {
+    let p = Prepared::new(drive, None)?;
+    let run = run_method(&p, MethodKey::Amcl, Start::Known, SURVEY_SEED, None)?;
+    let trusted: Vec<TrustedPose> = run
+        .poses
+        .iter()
+        .filter(|e| e.covariance.is_some_and(|c| c.xx.max(c.yy).sqrt() <= SURVEY_MAX_STD_M))
+        .map(|e| TrustedPose { t_s: e.t_s, at: beaconloc::Point2::new(e.x_m, e.y_m) })
+        .collect();
+    let s = &drive.scenario;
+    let points = survey::from_recording(&s.rssi, &trusted, s.beacons.len(), 1.0, 0.75);
+    let map = RssiMap::fit(&s.beacons, &p.models, &points, &MapConfig::default())?;
+    Ok((Arc::new(map), points.len()))
+}
+
+fn run_job(job: Job, maps: &LearnedMaps) -> Result<JobResult> {
     Ok(match job {
         Job::Kidnap(ts, dest) | Job::Row(ts, dest) => {
             let (building, trial) = match job {
@@ -424,7 +484,8 @@ fn run_job(job: Job) -> Result<JobResult> {
                 _ => ("kidnap-twins", kidnap_trial(ts, dest)?),
             };
             let kid = trial.kidnap.ok_or_else(|| Error::NotEnoughData("the trial has no kidnapping".into()))?;
-            let runs = run_all(&trial, Start::Known, method_seed(ts))?
+            let map = if building == "room-row" { maps.row.clone() } else { Some(maps.twins.clone()) };
+            let runs = run_all(&trial, Start::Known, method_seed(ts), map)?
                 .into_iter()
                 .map(|run| {
                     let rec = recovery(&run.errors, kid.t_s, RECOVERED_M, MIN_HOLD_S);
@@ -435,7 +496,7 @@ fn run_job(job: Job) -> Result<JobResult> {
         }
         Job::Global(ts) => {
             let trial = normal_drive(ts, 180.0)?;
-            let runs = run_all(&trial, Start::Unknown, method_seed(ts))?
+            let runs = run_all(&trial, Start::Unknown, method_seed(ts), Some(maps.twins.clone()))?
                 .into_iter()
                 .map(|run| {
                     let rec = recovery(&run.errors, 0.0, RECOVERED_M, MIN_HOLD_S);
@@ -446,14 +507,14 @@ fn run_job(job: Job) -> Result<JobResult> {
         }
         Job::Drive(ts, len_s) => {
             let trial = normal_drive(ts, len_s as f64)?;
-            JobResult::Drive(run_all(&trial, Start::Known, method_seed(ts))?, trial.route.duration_s() / 3600.0)
+            JobResult::Drive(run_all(&trial, Start::Known, method_seed(ts), Some(maps.twins.clone()))?, trial.route.duration_s() / 3600.0)
         }
     })
 }
 
 /// Runs `jobs` on up to `threads` threads; results in job order (so the
 /// output does not depend on the thread count).
-fn run_jobs(jobs: &[Job], threads: usize) -> Result<Vec<JobResult>> {
+fn run_jobs(jobs: &[Job], threads: usize, maps: &LearnedMaps) -> Result<Vec<JobResult>> {
     let next = std::sync::atomic::AtomicUsize::new(0);
     let slots: Vec<std::sync::Mutex<Option<Result<JobResult>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|sc| {
@@ -461,7 +522,7 @@ fn run_jobs(jobs: &[Job], threads: usize) -> Result<Vec<JobResult>> {
             sc.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let Some(&job) = jobs.get(i) else { break };
-                let r = run_job(job);
+                let r = run_job(job, maps);
                 if let Ok(mut slot) = slots[i].lock() {
                     *slot = Some(r);
                 }
@@ -490,12 +551,15 @@ pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
         jobs.extend((0..sizes.kidnap_seeds).map(|k| Job::Kidnap(seed.wrapping_add(k), dest)));
     }
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let twins = learn_map(&normal_drive(SURVEY_SEED, 360.0)?)?.0;
+    let row = if sizes.row_seeds > 0 { Some(learn_map(&row_drive(SURVEY_SEED)?)?.0) } else { None };
+    let maps = LearnedMaps { twins, row };
     let mut trials = Vec::new();
     let mut global = Vec::new();
     let mut false_reinits: Vec<FalseReinits> =
         MethodKey::ALL.iter().map(|&method| FalseReinits { method, count: 0, hours: 0.0, mean_error_m: 0.0 }).collect();
     let mut err_sums = vec![(0.0, 0usize); MethodKey::ALL.len()];
-    for r in run_jobs(&jobs, threads)? {
+    for r in run_jobs(&jobs, threads, &maps)? {
         match r {
             JobResult::Kidnap(t) => trials.push(t),
             JobResult::Global(g) => global.push(g),

@@ -39,6 +39,8 @@ use beaconloc::pipeline::{self, LocateConfig, Method};
 use beaconloc::pipeline::metrics::{self, ErrorStats};
 use beaconloc::fix::trilat::Solver;
 use beaconloc::{FingerprintRow, PathLossModel, Point2, Scenario};
+use beaconloc::radiomap::survey::{self, TrustedPose};
+use beaconloc::radiomap::{cross_validate, MapConfig, RssiMap};
 
 use crate::Result;
 
@@ -426,8 +428,47 @@ pub fn danis_track(
             };
             rows.push(TrackResult { method, models: label.into(), stats });
         }
+        if matches!(m, Method::ParticleFilter) {
+            rows.push(radio_map_row(train, test, &own, cfg, with_map)?);
+        }
     }
     Ok(TrackResults { rows, fit })
+}
+
+/// The particle filter on a radio map learned from the other tracks (each
+/// 1-s window at its mean true position, [`survey::from_recording`]) over
+/// the per-receiver models; its `models` cell says whether held-out blocks
+/// of that survey preferred the map to path loss
+/// ([`beaconloc::radiomap::cross_validate`]), which is what `locate`'s
+/// default would then use.
+fn radio_map_row(train: &[&Scenario], test: &Scenario, own: &[PathLossModel], cfg: &LocateConfig, with_map: bool) -> Result<TrackResult> {
+    let nb = test.beacons.len();
+    let mut points = Vec::new();
+    for t in train {
+        let poses: Vec<TrustedPose> = t.truth.iter().map(|p| TrustedPose { t_s: p.t_s, at: Point2::new(p.x_m, p.y_m) }).collect();
+        points.extend(survey::from_recording(&t.rssi, &poses, nb, 1.0, 0.75));
+    }
+    let map = RssiMap::fit(&test.beacons, own, &points, &MapConfig::default())?;
+    let (sigma, eps) = match cfg.pf.likelihood {
+        beaconloc::pipeline::LikelihoodChoice::Rssi { sigma_db, outlier_weight } => (sigma_db, outlier_weight),
+        beaconloc::pipeline::LikelihoodChoice::Range { .. } => (cfg.sigma_db, beaconloc::pipeline::OUTLIER_WEIGHT),
+    };
+    let c = cross_validate(&test.beacons, own, &points, &map, sigma, eps, beaconloc::pf::measurement::OUTLIER_SPAN_DB)?;
+    let mut with = cfg.clone();
+    with.pf.radio_map = Some(std::sync::Arc::new(map));
+    let (poses, _) = pipeline::locate(test, Method::ParticleFilter, own, &with, &mut ())?;
+    let stats = metrics::evaluate(&test.truth, &poses).values().next().and_then(|e| e.stats);
+    Ok(TrackResult {
+        method: if with_map { "particle filter + map + radio map".into() } else { "particle filter + radio map".into() },
+        models: format!(
+            "radio map: other tracks' truth, {} windows (held-out {:.2} vs {:.2} path loss: {})",
+            points.len(),
+            c.map_lpd,
+            c.path_loss_lpd,
+            if c.map_wins() { "map chosen" } else { "path loss chosen" }
+        ),
+        stats,
+    })
 }
 
 #[cfg(test)]

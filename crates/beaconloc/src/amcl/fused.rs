@@ -53,7 +53,7 @@ use crate::pipeline::config::{LocateConfig, LocateStats, Method};
 use crate::pipeline::online::OnlineLocator;
 use crate::pf::estimate::{estimate, Estimate, EstimateKind};
 use crate::pf::{
-    BeaconObs, MeasurementModel, MotionModel, OdomDelta, ParticleSource, Particles, UpdateGate,
+    BeaconObs, MotionModel, OdomDelta, ParticleSource, Particles, UpdateGate,
 };
 use crate::{wrap_angle, Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, SeededRng};
 
@@ -409,6 +409,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
         }
         self.last_scan_t = Some(t);
         let odom_now = self.odom.map(|(_, p)| p).unwrap_or_default();
+        let dt = self.last_update.map_or(1.0, |(t_prev, _)| t - t_prev);
         if let Some((t_prev, odom_prev)) = self.last_update {
             if !self.update_gate.should_update(odom_prev, odom_now, t - t_prev) {
                 self.stats.gated_scans += 1;
@@ -441,7 +442,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                     |p| laser.weigh(p, scan),
                     |p| {
                         if weigh_ble && obs.iter().any(|o| o.heard()) {
-                            model.weigh(p, obs)
+                            model.weigh_over(p, obs, dt)
                         }
                     },
                     &src,

@@ -8,11 +8,12 @@
 //! - not heard ([`BeaconObs::not_heard`]): `1 - p_b(x)`
 //!
 //! and the update's log-likelihood is tempered, `tau * sum ln(...)` with
-//! `tau = min(1, budget / n)` for `n` beacons heard: consecutive readings of
-//! a filtered RSSI are far from independent, and a map's errors add up over
-//! many beacons, so a full-strength product over thirty beacons makes the
-//! cloud collapse on a few particles. An update weighs at most `budget`
-//! beacons' worth of evidence.
+//! `tau = min(1, budget * dt / n)` for `n` beacons heard and `dt` seconds
+//! since the last update: consecutive readings of a filtered RSSI are far
+//! from independent, and a map's errors add up over many beacons, so a
+//! full-strength product over thirty beacons five times a second makes the
+//! cloud collapse on a few particles. The filter takes in at most `budget`
+//! beacons' worth of evidence per second, however often it updates.
 //!
 //! Requires: observation indices `< map.n_beacons` (others are skipped),
 //! `0 <= outlier_weight < 1`, `span > 0`, `budget > 0`.
@@ -82,16 +83,45 @@ impl RadioMapLikelihood {
         &self.map
     }
 
-    /// The evidence budget, in beacons per update.
+    /// The evidence budget, in beacons per second.
     pub fn budget(&self) -> f64 {
         self.budget
     }
 
-    /// The tempering exponent for the observations `obs`:
-    /// `min(1, budget / beacons heard)`.
-    pub fn temper(&self, obs: &[BeaconObs]) -> f64 {
+    /// The tempering exponent for the observations `obs` of an update
+    /// `dt_s` after the last: `min(1, budget * dt / beacons heard)`, `dt`
+    /// clamped to [`MIN_INTERVAL_S`, `MAX_INTERVAL_S`].
+    pub fn temper(&self, obs: &[BeaconObs], dt_s: f64) -> f64 {
         let heard = obs.iter().filter(|o| o.heard() && self.usable(o)).count();
-        (self.budget / heard.max(1) as f64).min(1.0)
+        let dt = if dt_s.is_finite() { dt_s.clamp(MIN_INTERVAL_S, MAX_INTERVAL_S) } else { 1.0 };
+        (self.budget * dt / heard.max(1) as f64).min(1.0)
+    }
+
+    /// The model for an update `dt_s` seconds after the last (what the
+    /// filters weigh with; the plain [`MeasurementModel`] impl assumes 1 s).
+    pub fn over(&self, dt_s: f64) -> OverInterval<'_> {
+        OverInterval { model: self, dt_s }
+    }
+
+    fn ll_at(&self, x: f64, y: f64, obs: &[BeaconObs], dt_s: f64) -> f64 {
+        let (c, _) = self.map.cell(Point2::new(x, y));
+        let mut total = 0.0;
+        let usable: Vec<&BeaconObs> = obs.iter().filter(|o| self.usable(o)).collect();
+        for group in usable.chunks(GROUP) {
+            let mut prod = 1.0;
+            for o in group {
+                prod *= self.factor(o, c);
+            }
+            total += approx::ln_approx(prod);
+        }
+        self.temper(obs, dt_s) * total
+    }
+
+    fn weigh_over(&self, p: &mut Particles, obs: &[BeaconObs], dt_s: f64) {
+        let n = p.len();
+        let usable: Vec<BeaconObs> = obs.iter().filter(|o| self.usable(o)).copied().collect();
+        let temper = self.temper(&usable, dt_s);
+        map_weigh(self, temper, &p.x[..n], &p.y[..n], &mut p.log_w[..n], &usable);
     }
 
     /// The likelihood factor of one observation at cell `c`.
@@ -113,28 +143,38 @@ impl RadioMapLikelihood {
     }
 }
 
-impl MeasurementModel for RadioMapLikelihood {
-    /// In the operations and order of [`RadioMapLikelihood::weigh`], so the
+/// Shortest and longest update interval the tempering counts, s.
+pub const MIN_INTERVAL_S: f64 = 0.05;
+/// See [`MIN_INTERVAL_S`].
+pub const MAX_INTERVAL_S: f64 = 5.0;
+
+/// [`RadioMapLikelihood`] for an update a given time after the last.
+#[derive(Debug, Clone, Copy)]
+pub struct OverInterval<'a> {
+    model: &'a RadioMapLikelihood,
+    dt_s: f64,
+}
+
+impl MeasurementModel for OverInterval<'_> {
+    /// In the operations and order of [`MeasurementModel::weigh`], so the
     /// two agree bit for bit.
     fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64 {
-        let (c, _) = self.map.cell(Point2::new(x, y));
-        let mut total = 0.0;
-        let usable: Vec<&BeaconObs> = obs.iter().filter(|o| self.usable(o)).collect();
-        for group in usable.chunks(GROUP) {
-            let mut prod = 1.0;
-            for o in group {
-                prod *= self.factor(o, c);
-            }
-            total += approx::ln_approx(prod);
-        }
-        self.temper(obs) * total
+        self.model.ll_at(x, y, obs, self.dt_s)
     }
 
     fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
-        let n = p.len();
-        let usable: Vec<BeaconObs> = obs.iter().filter(|o| self.usable(o)).copied().collect();
-        let temper = self.temper(&usable);
-        map_weigh(self, temper, &p.x[..n], &p.y[..n], &mut p.log_w[..n], &usable);
+        self.model.weigh_over(p, obs, self.dt_s)
+    }
+}
+
+impl MeasurementModel for RadioMapLikelihood {
+    /// As an update 1 s after the last ([`RadioMapLikelihood::over`]).
+    fn log_likelihood(&self, x: f64, y: f64, obs: &[BeaconObs]) -> f64 {
+        self.ll_at(x, y, obs, 1.0)
+    }
+
+    fn weigh(&self, p: &mut Particles, obs: &[BeaconObs]) {
+        self.weigh_over(p, obs, 1.0)
     }
 }
 
@@ -183,13 +223,15 @@ fastmath::multiversion! {
 pub struct MapLikelihoodSource<'a> {
     model: &'a RadioMapLikelihood,
     obs: &'a [BeaconObs],
+    dt_s: f64,
     cdf: std::cell::OnceCell<Vec<f64>>,
 }
 
 impl RadioMapLikelihood {
-    /// The sensor-resetting source for the observations `obs`.
-    pub fn source<'a>(&'a self, obs: &'a [BeaconObs]) -> MapLikelihoodSource<'a> {
-        MapLikelihoodSource { model: self, obs, cdf: std::cell::OnceCell::new() }
+    /// The sensor-resetting source for the observations `obs` of an update
+    /// `dt_s` after the last.
+    pub fn source<'a>(&'a self, obs: &'a [BeaconObs], dt_s: f64) -> MapLikelihoodSource<'a> {
+        MapLikelihoodSource { model: self, obs, dt_s, cdf: std::cell::OnceCell::new() }
     }
 }
 
@@ -198,7 +240,7 @@ impl MapLikelihoodSource<'_> {
         self.cdf.get_or_init(|| {
             let map = &self.model.map;
             let usable: Vec<BeaconObs> = self.obs.iter().filter(|o| self.model.usable(o)).copied().collect();
-            let temper = self.model.temper(&usable);
+            let temper = self.model.temper(&usable, self.dt_s);
             let ll: Vec<f64> = (0..map.cells())
                 .map(|c| {
                     let mut total = 0.0;
@@ -285,6 +327,7 @@ mod tests {
     #[test]
     fn weigh_is_bit_identical_to_log_likelihood() {
         let m = RadioMapLikelihood::new(map(), 0.05, 60.0, 0.7).unwrap();
+        let m = m.over(0.4);
         let mut o: Vec<BeaconObs> = (0..40).map(|i| obs(i % 2, -55.0 - i as f64)).collect();
         o.push(BeaconObs::not_heard(1, Point2::new(0.0, 0.0), PathLossModel::DEFAULT));
         o.push(obs(0, f64::NAN));
@@ -310,7 +353,7 @@ mod tests {
         // Beacon 0 reads -65, expected at x = 3 (cells -50 - 5x); beacon 1 reads
         // -75, expected there too (-60 - 5x).
         let o = [obs(0, -65.0), obs(1, -75.0)];
-        let src = m.source(&o);
+        let src = m.source(&o, 1.0);
         let mut rng = crate::seeded_rng(4);
         let xs: Vec<f64> = (0..2000).map(|_| src.sample(&mut rng).x).collect();
         let near = xs.iter().filter(|x| (**x - 3.0).abs() <= 0.5).count();

@@ -112,6 +112,16 @@ impl MeasurementModel for BleModel {
 }
 
 impl BleModel {
+    /// Weighs `p` with `obs` for an update `dt_s` seconds after the last:
+    /// the radio map tempers by it ([`RadioMapLikelihood::over`]), the
+    /// others do not depend on it.
+    pub fn weigh_over(&self, p: &mut Particles, obs: &[BeaconObs], dt_s: f64) {
+        match self {
+            BleModel::RadioMap(m) => m.over(dt_s).weigh(p, obs),
+            other => other.weigh(p, obs),
+        }
+    }
+
     /// True when beacons not heard are evidence for this model (the radio
     /// map): [`observations`] then adds them.
     pub fn uses_absence(&self) -> bool {

@@ -269,7 +269,7 @@ pub struct PfSettings {
     /// and `likelihood`'s own model is not used. Excludes `walls` and
     /// `detection_floor_dbm` (the map holds both).
     pub radio_map: Option<std::sync::Arc<crate::radiomap::RssiMap>>,
-    /// The radio-map likelihood's evidence budget, in beacons per update
+    /// The radio-map likelihood's evidence budget, in beacons per second
     /// (see [`crate::pf::RadioMapLikelihood`]), > 0.
     pub radio_map_budget: f64,
 }
@@ -278,9 +278,9 @@ pub struct PfSettings {
 pub const OUTLIER_WEIGHT: f64 = 0.05;
 
 /// The radio-map likelihood's evidence budget `locate` uses, in beacons
-/// per update: chosen on the simulator's presets (`beaconloc experiment
+/// per second: chosen on the simulator's presets (`beaconloc experiment
 /// radiomap`), never on the recordings it is checked on.
-pub const RADIO_MAP_BUDGET: f64 = 1.5;
+pub const RADIO_MAP_BUDGET: f64 = 10.0;
 
 /// Everything [`super::locate`] needs besides the scenario.
 #[derive(Debug, Clone, PartialEq)]

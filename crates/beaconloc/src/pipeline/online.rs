@@ -480,10 +480,12 @@ impl PfState {
         );
         self.fresh.iter_mut().for_each(|f| *f = false);
         if self.obs.iter().any(|o| o.heard()) {
+            let dt = t - last_t;
             let outcome = match &self.likelihood {
-                // Sensor resetting: injected particles come from the map's
+                // Tempered by the time since the last update, and sensor
+                // resetting: injected particles come from the map's
                 // likelihood of these readings, not from anywhere.
-                BleModel::RadioMap(m) => self.pf.update(&self.likelihood, &self.obs, &m.source(&self.obs), &mut self.rng),
+                BleModel::RadioMap(m) => self.pf.update(&m.over(dt), &self.obs, &m.source(&self.obs, dt), &mut self.rng),
                 _ => self.pf.update(&self.likelihood, &self.obs, &self.source, &mut self.rng),
             };
             if outcome.recovered {

@@ -31,7 +31,7 @@
 //!         let at = Point2::new(i as f64, j as f64);
 //!         // Beacon B sits behind a wall for x < 4: 10 dB weaker there.
 //!         let b = m.rssi_at(at.distance(&beacons[1].position).max(0.5)) - if at.x < 4.0 { 10.0 } else { 0.0 };
-//!         points.push(SurveyPoint::new(at, vec![Some((m.rssi_at(at.distance(&beacons[0].position).max(0.5)), 5)), Some((b, 5))], 5));
+//!         points.push(SurveyPoint::new(at, vec![Some((m.rssi_at(at.distance(&beacons[0].position).max(0.5)), 5)), Some((b, 5))]));
 //!     }
 //! }
 //! let map = RssiMap::fit(&beacons, &[m, m], &points, &MapConfig::default()).unwrap();
@@ -544,7 +544,7 @@ mod tests {
                         (v > -95.0).then_some((v, 10))
                     })
                     .collect();
-                points.push(SurveyPoint::new(at, rssi, 10));
+                points.push(SurveyPoint::new(at, rssi));
             }
         }
         points
@@ -578,7 +578,7 @@ mod tests {
             for j in 0..=6 {
                 let at = Point2::new(i as f64, j as f64);
                 let rssi = beacons.iter().map(|b| Some((m.rssi_at(at.distance(&b.position).max(0.5)) + 4.0 * Distribution::<f64>::sample(&StandardNormal, &mut rng), 1))).collect();
-                points.push(SurveyPoint::new(at, rssi, 1));
+                points.push(SurveyPoint::new(at, rssi));
             }
         }
         let map = RssiMap::fit(&beacons, &[m; 2], &points, &MapConfig { margin_m: 20.0, ..MapConfig::default() }).unwrap();

@@ -13,6 +13,11 @@ use crate::fix::fingerprint::POINT_RESOLUTION_M;
 use crate::{FingerprintRow, Point2, RssiSample};
 
 /// One surveyed point.
+///
+/// Detection is recorded as heard or not at the point, not as a packet
+/// rate: the particle filter's evidence is whether a beacon is heard at all
+/// within its staleness window (seconds, many advertisements), and a
+/// beacon that is heard there at all is heard within it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurveyPoint {
     /// Position, m.
@@ -20,27 +25,26 @@ pub struct SurveyPoint {
     /// Per beacon: mean RSSI (dBm) and readings averaged; `None` when the
     /// beacon was not heard there.
     pub rssi: Vec<Option<(f64, u32)>>,
-    /// Listening attempts at the point (readings a beacon heard every time
-    /// would have): the detection rate is `count / scans`.
-    pub scans: u32,
 }
 
 impl SurveyPoint {
-    /// A point; `scans` is raised to the largest count if smaller.
-    pub fn new(at: Point2, rssi: Vec<Option<(f64, u32)>>, scans: u32) -> Self {
-        let most = rssi.iter().flatten().map(|r| r.1).max().unwrap_or(0);
-        SurveyPoint { at, rssi, scans: scans.max(most).max(1) }
+    /// A point.
+    pub fn new(at: Point2, rssi: Vec<Option<(f64, u32)>>) -> Self {
+        SurveyPoint { at, rssi }
     }
 
-    /// How often beacon `b` was heard here, in `[0, 1]`.
+    /// 1 when beacon `b` was heard here, else 0.
     pub fn heard_rate(&self, b: usize) -> f64 {
-        self.rssi[b].map_or(0.0, |(_, n)| (n as f64 / self.scans as f64).min(1.0))
+        if self.rssi[b].is_some() {
+            1.0
+        } else {
+            0.0
+        }
     }
 }
 
 /// Groups `fingerprints.csv` rows by point (within
-/// [`POINT_RESOLUTION_M`]): per beacon the mean and count; a point's scans
-/// are its largest count (a survey listens to every beacon equally long).
+/// [`POINT_RESOLUTION_M`]): per beacon the mean and count.
 /// Rows naming a beacon `>= n_beacons` or with non-finite values are
 /// skipped and counted (the second value).
 pub fn from_fingerprints(rows: &[FingerprintRow], n_beacons: usize) -> (Vec<SurveyPoint>, usize) {
@@ -58,7 +62,7 @@ pub fn from_fingerprints(rows: &[FingerprintRow], n_beacons: usize) -> (Vec<Surv
     }
     let points = by_point
         .into_values()
-        .map(|(at, v)| SurveyPoint::new(at, v.into_iter().map(|(s, n)| (n > 0).then(|| (s / n as f64, n))).collect(), 0))
+        .map(|(at, v)| SurveyPoint::new(at, v.into_iter().map(|(s, n)| (n > 0).then(|| (s / n as f64, n))).collect()))
         .collect();
     (points, skipped)
 }
@@ -75,7 +79,7 @@ pub struct TrustedPose {
 /// Survey points from a recording: the RSSI samples in consecutive windows
 /// of `window_s` from the first sample; each window with at least one
 /// trusted pose becomes a point at the poses' mean, with each beacon's
-/// mean RSSI, heard or not (one scan per window). Windows without a
+/// mean RSSI, heard or not. Windows without a
 /// trusted pose, or whose poses spread over more than `max_spread_m`
 /// (the robot moved too far to call it one point), are left out.
 /// `rssi` and `poses` must be sorted by time. Samples of beacons `>=
@@ -115,11 +119,8 @@ pub fn from_recording(rssi: &[RssiSample], poses: &[TrustedPose], n_beacons: usi
             if ps.iter().any(|p| p.distance(&at) > max_spread_m) {
                 return None;
             }
-            // Each window is one scan: heard (count > 0) or not.
             let rssi = v.into_iter().map(|(s, c)| (c > 0).then(|| (s / c as f64, c))).collect();
-            let mut sp = SurveyPoint::new(at, rssi, 1);
-            sp.scans = sp.rssi.iter().flatten().map(|r| r.1).max().unwrap_or(1);
-            Some(sp)
+            Some(SurveyPoint::new(at, rssi))
         })
         .collect()
 }
@@ -171,14 +172,9 @@ const PRIOR_WEIGHT: f64 = 0.5;
 impl HeardSmoother {
     /// Over `points`' rates for beacon `b`, kernel width `length_m`.
     pub(super) fn new(points: &[SurveyPoint], b: usize, length_m: f64) -> Self {
-        let rates: Vec<TrainPoint> = points.iter().map(|p| TrainPoint { at: p.at, value: p.heard_rate(b), count: p.scans as f64 }).collect();
+        let rates: Vec<TrainPoint> = points.iter().map(|p| TrainPoint { at: p.at, value: p.heard_rate(b), count: 1.0 }).collect();
         // Binned like the GP's inputs; the weight of a bin is its points'.
-        let mut binned = bin_points(&rates, MAX_FIT_POINTS);
-        let scans_per_point = rates.iter().map(|r| r.count).sum::<f64>() / rates.len().max(1) as f64;
-        for p in &mut binned {
-            p.count /= scans_per_point.max(1.0);
-        }
-        HeardSmoother { points: binned, inv_2l2: 0.5 / (length_m * length_m) }
+        HeardSmoother { points: bin_points(&rates, MAX_FIT_POINTS), inv_2l2: 0.5 / (length_m * length_m) }
     }
 
     /// The smoothed rate at `p`, with prior `prior`.
@@ -207,8 +203,8 @@ mod tests {
         assert_eq!(skipped, 2);
         assert_eq!(pts.len(), 2);
         assert_eq!(pts[0].rssi, vec![Some((-61.0, 2)), Some((-80.0, 1))]);
-        assert_eq!(pts[0].scans, 2);
-        assert_eq!(pts[0].heard_rate(1), 0.5);
+        assert_eq!(pts[0].heard_rate(1), 1.0);
+        assert_eq!(pts[1].heard_rate(0), 0.0);
         assert_eq!(pts[1].rssi[0], None);
         assert_eq!(to_fingerprints(&pts).len(), 3);
     }
