@@ -23,13 +23,19 @@ fn walls_in_the_likelihood_keep_the_filter_in_the_right_room() {
     ok(bin().args(["simulate", "--preset", "twin-rooms", "--seed", "1", "--out"]).arg(&s));
     let free = dir.path().join("free.csv");
     let walls = dir.path().join("walls.csv");
-    ok(bin().args(["locate", "--method", "pf", "--particles", "1000"]).arg(&s).arg("--out").arg(&free));
+    let learned = dir.path().join("learned.csv");
+    ok(bin().args(["locate", "--method", "pf", "--particles", "1000", "--radio-map", "off"]).arg(&s).arg("--out").arg(&free));
     ok(bin().args(["locate", "--method", "pf", "--particles", "1000", "--walls"]).arg(&s).arg("--out").arg(&walls));
+    ok(bin().args(["locate", "--method", "pf", "--particles", "1000"]).arg(&s).arg("--out").arg(&learned));
     let e_free = mean_error(&ok(bin().arg("evaluate").arg(&s).arg(&free).arg("--json")), "pf_ab");
     let e_walls = mean_error(&ok(bin().arg("evaluate").arg(&s).arg(&walls).arg("--json")), "pf_ab");
+    let e_learned = mean_error(&ok(bin().arg("evaluate").arg(&s).arg(&learned).arg("--json")), "pf_ab");
     // Measured at seed 1 with 2000 particles: 3.92 m without, 0.82 m with.
     assert!(e_walls < 1.2, "with walls {e_walls}");
     assert!(e_walls < 0.5 * e_free, "with walls {e_walls}, without {e_free}");
+    // The default learns a radio map from the survey, walls and furniture
+    // included, without being told about them (1000 particles: 0.31 m).
+    assert!(e_learned < 0.6 * e_walls, "learned map {e_learned}, walls {e_walls}");
 }
 
 #[test]

@@ -20,6 +20,7 @@ use beaconloc::radiomap::{survey, MapConfig, RssiMap};
 use beaconloc::sim::{self, SimConfig};
 use beaconloc::{FilterSpec, PathLossModel, Scenario};
 
+use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
 use crate::report::{self, md_table, num, Csv};
 use crate::{setup, Experiment, Outcome, Result, Scale};
 
@@ -125,11 +126,11 @@ fn par_map<T: Sync, U: Send>(jobs: &[T], f: impl Fn(&T) -> Result<U> + Sync) -> 
         .collect()
 }
 
-/// Runs the experiment: seeds `seed..seed + n_seeds` on every preset, and
+/// Runs the experiment: seeds `seed..seed + n_seeds` on `presets`, and
 /// the sweep with the first seed.
-pub fn compute(seed: u64, n_seeds: u64, sweep: bool) -> Result<RadioMapResults> {
+pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool) -> Result<RadioMapResults> {
     let mut jobs = Vec::new();
-    for p in PRESETS {
+    for &p in presets {
         for k in 0..n_seeds {
             jobs.push((p.to_string(), sim::preset(p)?, seed + k));
         }
@@ -173,7 +174,7 @@ pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result
     let _ = writeln!(md, "Made by `beaconloc experiment radiomap --seed {seed}`: {n_seeds} seeds ({seed}..{}) per preset, `locate`'s defaults, no walls given to any method. Mean error in m over each run; the ratio is PF (default) over kNN3 on the same survey.\n", seed + n_seeds - 1);
     let mut rows = Vec::new();
     let mut headline = Vec::new();
-    for p in PRESETS {
+    for p in PRESETS.into_iter().filter(|p| r.presets.iter().any(|x| x.preset == *p)) {
         let runs: Vec<&RunResult> = r.presets.iter().filter(|x| x.preset == p).collect();
         let means: Vec<Option<f64>> = (0..METHODS.len()).map(|m| mean_of(&runs, m)).collect();
         let ratio = match (means[4], means[0]) {
@@ -211,10 +212,34 @@ pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result
         head.push("default chose");
         md.push_str(&md_table(&head, &rows));
     }
+    files.extend(plot_errors(r, dir)?);
+    let _ = writeln!(md, "\n![mean error per preset and method](errors.png)");
     let path = dir.join("report.md");
     report::write_file(&path, md.as_bytes())?;
     files.push(path);
     Ok(Outcome { name: "radiomap", title: "PF on a learned radio map vs path loss vs kNN (beyond the thesis)", headline, files })
+}
+
+/// `errors.png` / `.svg`: each method's mean error (over seeds) per preset,
+/// presets along x in report order.
+fn plot_errors(r: &RadioMapResults, dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let presets: Vec<&str> = PRESETS.into_iter().filter(|p| r.presets.iter().any(|x| x.preset == *p)).collect();
+    let palette = [colors::GREY, colors::BROWN, colors::ORANGE, colors::BLUE, colors::GREEN];
+    let series: Vec<Series> = METHODS
+        .iter()
+        .enumerate()
+        .map(|(m, name)| {
+            let pts = presets
+                .iter()
+                .enumerate()
+                .filter_map(|(i, p)| mean_of(&r.presets.iter().filter(|x| x.preset == *p).collect::<Vec<_>>(), m).map(|v| (i as f64 + 0.12 * m as f64 - 0.24, v)))
+                .collect();
+            Series::new(*name, palette[m], Style::Bars(0.1), pts)
+        })
+        .collect();
+    let title = format!("Mean error per preset ({}), no walls given", presets.join(", "));
+    let chart = Chart::fitted(title, "preset (report order)", "mean error, m", series, 0.05).with_legend(Legend::UpperLeft);
+    plot::save(&Figure::single(chart, 1000, 560), dir, "errors")
 }
 
 /// `beaconloc experiment radiomap`.
@@ -231,11 +256,12 @@ impl Experiment for RadioMapExperiment {
         self.run_scaled(seed, out_dir, Scale::Full)
     }
     fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
-        let (n, sweep) = match scale {
-            Scale::Full => (5, true),
-            Scale::Quick => (1, false),
+        // Quick: one seed of the two small buildings, no sweep.
+        let (n, presets, sweep): (u64, &[&str], bool) = match scale {
+            Scale::Full => (5, &PRESETS, true),
+            Scale::Quick => (1, &["thesis-lab", "twin-rooms"], false),
         };
-        let r = compute(seed, n, sweep)?;
+        let r = compute(seed, n, presets, sweep)?;
         write(&r, out_dir, seed, n)
     }
 }

@@ -121,6 +121,12 @@ pub struct MclArgs {
     /// likelihood (as `beaconloc locate --walls`).
     #[arg(long, requires = "ble")]
     pub walls: bool,
+    /// With --ble: the BLE likelihood, as `locate --radio-map`: `auto`
+    /// (SCENARIO/radiomap.csv, else a map fitted on the survey when it
+    /// predicts held-out readings better), `off` (path loss) or a file.
+    /// Ignored with --walls.
+    #[arg(long, value_name = "auto|off|FILE", default_value = "auto")]
+    pub radio_map: String,
     /// With --ble: BLE particle filter particles (half of `locate`'s 2000: the
     /// BLE likelihood is the cost of fusion, and 1000 track as well).
     #[arg(long, default_value_t = 1000, requires = "ble")]
@@ -359,8 +365,14 @@ pub fn run(a: MclArgs) -> Result<()> {
     let cfg = FusedConfig { initial_pose: start, ..cfg0 };
     cfg.validate().map_err(|e| usage(format!("--initial-pose: {e}")))?;
     let (ble, models): (LocateConfig, Vec<PathLossModel>) = if a.ble {
-        let c = ble_config(&a, &grid, start)?;
-        (c, common::models_for(&s, (Calibrate::PerBeacon, PathLossModel::DEFAULT, false)))
+        let mut c = ble_config(&a, &grid, start)?;
+        let models = common::models_for(&s, (Calibrate::PerBeacon, PathLossModel::DEFAULT, false));
+        if a.walls {
+            eprintln!("measurement model: path loss through the walls (--walls)");
+        } else if let Some(map) = common::radio_map_for(&a.scenario, &a.radio_map, &s, &models, &c)? {
+            c.pf.radio_map = Some(map);
+        }
+        (c, models)
     } else {
         (LocateConfig::default(), Vec::new())
     };

@@ -17,7 +17,7 @@ use beaconloc::pipeline::online::OnlineLocator;
 use beaconloc::{Beacon, OdomSample, PathLossModel, PoseEstimate, RssiSample, Scenario};
 use beaconloc_ble::Scanner;
 
-use super::common::{usage, FilterList, Tuning};
+use super::common::{self, usage, FilterList, Tuning};
 use crate::live::{self, BeaconMap, Clock, ScanOpts};
 
 #[derive(Debug, Args)]
@@ -42,6 +42,12 @@ pub struct RunArgs {
     /// trilat-lm, trilat-lbfgs, knnK / wknnK (replay with fingerprints), pf.
     #[arg(long, default_value = "pf")]
     pub method: Method,
+    /// With --replay and the particle filter: the measurement model, as
+    /// `locate --radio-map` (`auto`: FOLDER/radiomap.csv, else a map fitted
+    /// on the survey when it predicts held-out readings better; `off`: path
+    /// loss; or a radiomap.csv file).
+    #[arg(long, value_name = "auto|off|FILE", default_value = "auto")]
+    pub radio_map: String,
     /// RSSI filter: recent, ma (= moving-average:5), maN, ab
     /// (= alpha-beta:0.35:0.02), alpha-beta:A:B, kalman, kalman:Q:R.
     #[arg(long, default_value = "ab")]
@@ -314,6 +320,10 @@ pub fn run(a: RunArgs) -> Result<()> {
             bail!("{}: no RSSI samples for known beacons", dir.display());
         }
         let models = models(&s.beacons, &a.tuning, Some(&s))?;
+        let mut cfg = cfg;
+        if matches!(method, beaconloc::pipeline::Method::ParticleFilter) {
+            cfg.pf.radio_map = common::radio_map_for(dir, &a.radio_map, &s, &models, &cfg)?;
+        }
         let mut loc = OnlineLocator::new(&s.beacons, &models, &s.fingerprints, method, &cfg, !s.odom.is_empty()).context("building the localizer")?;
         let mut sink = PoseSink::create(&a.out, a.force)?;
         let (tx, mut rx) = mpsc::channel(1024);
