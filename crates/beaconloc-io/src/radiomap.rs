@@ -174,7 +174,7 @@ fn grid_of(rows: &Rows) -> std::result::Result<Grid, String> {
         (None, None) => return Err("a one-cell map has no resolution".into()),
         (Some(a), Some(b)) => return Err(format!("x spacing {a} m and y spacing {b} m differ: cells must be square")),
     };
-    if !(res > 0.0) {
+    if res.is_nan() || res <= 0.0 {
         return Err("zero spacing".into());
     }
     Ok(Grid { origin: Point2::new(xs[0], ys[0]), res, width: xs.len(), height: ys.len() })

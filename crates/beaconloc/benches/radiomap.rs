@@ -18,7 +18,7 @@ use std::hint::black_box;
 const BEACONS: usize = 10;
 
 fn beacons() -> Vec<Beacon> {
-    (0..BEACONS).map(|i| Beacon::new(&format!("B{i}"), 5.0 + 10.0 * (i % 5) as f64, if i < 5 { 2.0 } else { 18.0 })).collect()
+    (0..BEACONS).map(|i| Beacon::new(format!("B{i}"), 5.0 + 10.0 * (i % 5) as f64, if i < 5 { 2.0 } else { 18.0 })).collect()
 }
 
 /// A 50 x 20 m survey of `n` points with a wall at x = 25 and noise.

@@ -123,7 +123,7 @@ pub struct Gp {
 fn cholesky(a: &mut [f64], n: usize) -> Result<()> {
     for j in 0..n {
         let d = a[j * n + j] - a[j * n..j * n + j].iter().map(|v| v * v).sum::<f64>();
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return Err(Error::IllConditioned(format!("GP covariance not positive definite at pivot {j}")));
         }
         let d = d.sqrt();
@@ -211,7 +211,7 @@ impl Gp {
         if points.len() > MAX_FIT_POINTS {
             return Err(Error::InvalidParameter { name: "points", value: points.len().to_string(), why: "too many for one GP: bin them first" });
         }
-        if points.iter().any(|p| !p.at.is_finite() || !p.value.is_finite() || !(p.count >= 1.0) || !p.count.is_finite()) {
+        if points.iter().any(|p| !p.at.is_finite() || !p.value.is_finite() || p.count.is_nan() || p.count < 1.0 || !p.count.is_finite()) {
             return Err(Error::NonFinite("GP training point"));
         }
         let hyper = match fixed {

@@ -174,7 +174,7 @@ impl RssiMap {
         if n_beacons == 0 || mean.len() != n || sd.len() != n || p_heard.len() != n {
             return Err(Error::InvalidParameter { name: "radio map", value: format!("{} values", mean.len()), why: "need cells x beacons values of each kind" });
         }
-        if mean.iter().any(|v| !v.is_finite()) || sd.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
+        if mean.iter().any(|v| !v.is_finite()) || sd.iter().any(|v| v.is_nan() || *v <= 0.0 || !v.is_finite()) {
             return Err(Error::NonFinite("radio map mean or spread (spread must be > 0)"));
         }
         if p_heard.iter().any(|p| !(0.0..=1.0).contains(p)) {
@@ -386,7 +386,7 @@ fn weighted_log_fit(v: &[(f64, f64, f64)]) -> Option<PathLossModel> {
     let sxy: f64 = v.iter().map(|t| t.2 * (t.0 - mx) * (t.1 - my)).sum();
     let lo = v.iter().map(|t| t.0).fold(f64::INFINITY, f64::min);
     let hi = v.iter().map(|t| t.0).fold(f64::NEG_INFINITY, f64::max);
-    if hi - lo < MIN_PRIOR_LOG_SPREAD || !(sxx > 0.0) {
+    if hi - lo < MIN_PRIOR_LOG_SPREAD || sxx.is_nan() || sxx <= 0.0 {
         return None;
     }
     let slope = sxy / sxx;
@@ -623,7 +623,7 @@ mod tests {
         let map = RssiMap::from_grid(o, 1.0, 3, 2, 1, vec![-50.0, -51.0, -52.0, -53.0, -54.0, -55.0], vec![2.0; 6], vec![0.5; 6]).unwrap();
         assert_eq!(map.cell(Point2::new(2.2, 0.9)), (5, true));
         assert_eq!(map.cell(Point2::new(99.0, -5.0)), (2, false));
-        assert_eq!(map.cell(Point2::new(f64::NAN, f64::NAN)).1, false);
+        assert!(!map.cell(Point2::new(f64::NAN, f64::NAN)).1);
         assert_eq!(map.lookup(0, Point2::new(1.0, 1.0)).0, -54.0);
     }
 }

@@ -49,7 +49,8 @@ impl SurveyPoint {
 /// skipped and counted (the second value).
 pub fn from_fingerprints(rows: &[FingerprintRow], n_beacons: usize) -> (Vec<SurveyPoint>, usize) {
     let key = |r: &FingerprintRow| ((r.x_m / POINT_RESOLUTION_M).round() as i64, (r.y_m / POINT_RESOLUTION_M).round() as i64);
-    let mut by_point: BTreeMap<(i64, i64), (Point2, Vec<(f64, u32)>)> = BTreeMap::new();
+    type Sums = (Point2, Vec<(f64, u32)>);
+    let mut by_point: BTreeMap<(i64, i64), Sums> = BTreeMap::new();
     let mut skipped = 0;
     for r in rows {
         if r.beacon >= n_beacons || !r.x_m.is_finite() || !r.y_m.is_finite() || !r.rssi_dbm.is_finite() {
@@ -86,7 +87,7 @@ pub struct TrustedPose {
 /// n_beacons` are ignored.
 pub fn from_recording(rssi: &[RssiSample], poses: &[TrustedPose], n_beacons: usize, window_s: f64, max_spread_m: f64) -> Vec<SurveyPoint> {
     let Some(first) = rssi.first() else { return Vec::new() };
-    if !(window_s > 0.0) || !window_s.is_finite() {
+    if window_s.is_nan() || window_s <= 0.0 || !window_s.is_finite() {
         return Vec::new();
     }
     let t0 = first.t_s;
@@ -95,7 +96,7 @@ pub fn from_recording(rssi: &[RssiSample], poses: &[TrustedPose], n_beacons: usi
     let mut windows: BTreeMap<i64, Window> = BTreeMap::new();
     for r in rssi.iter().filter(|r| r.beacon < n_beacons && r.t_s.is_finite() && r.rssi_dbm.is_finite()) {
         let k = bin(r.t_s);
-        if !(k.abs() < 1e15) {
+        if k.is_nan() || k.abs() >= 1e15 {
             continue;
         }
         let e = windows.entry(k as i64).or_insert_with(|| (vec![(0.0, 0); n_beacons], Vec::new()));
