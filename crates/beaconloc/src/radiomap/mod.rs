@@ -468,9 +468,9 @@ impl Comparison {
 pub const MIN_GAIN_NATS: f64 = 0.02;
 
 /// Spatial blocks of this size form the cross-validation folds, m.
-const CV_BLOCK_M: f64 = 3.0;
+pub const CV_BLOCK_M: f64 = 3.0;
 /// Folds of [`cross_validate`].
-const CV_FOLDS: usize = 5;
+pub const CV_FOLDS: usize = 5;
 
 /// Scores the map against the path-loss model on readings it did not
 /// see: the survey's points are split into [`CV_FOLDS`] folds of
