@@ -100,6 +100,10 @@ pub struct NodeParams {
     /// A `map.yaml` (ROS map_server format) to publish on `/map`; empty:
     /// the replayed scenario folder's map.yaml, if any.
     pub map_file: String,
+    /// A `radiomap.csv` ([`beaconloc::radiomap`], written by `beaconloc
+    /// radiomap build`) for the particle filter's likelihood; empty: the
+    /// replayed folder's radiomap.csv, if any, else path loss.
+    pub radio_map_file: String,
     /// Publish map -> odom (or map -> base_link) on `/tf`; false when
     /// another node (robot_localization's EKF) owns that transform.
     pub publish_tf: bool,
@@ -171,6 +175,7 @@ impl Default for NodeParams {
             tick_latency_s: 0.2,
             fallback_sigma_m: 1.0,
             map_file: String::new(),
+            radio_map_file: String::new(),
             publish_tf: true,
             supervise: false,
             amcl_pose_topic: "/amcl_pose".into(),
@@ -456,6 +461,14 @@ mod tests {
             let e = p.validate().unwrap_err().to_string();
             assert!(e.contains(&format!("parameter `{name}`")) && e.contains(valid), "{yaml}: {e}");
         }
+    }
+
+    #[test]
+    fn radio_map_file_is_a_parameter_and_empty_by_default() {
+        assert_eq!(NodeParams::default().radio_map_file, "");
+        let p = NodeParams::from_yaml("beacon_localization:\n  ros__parameters:\n    radio_map_file: /maps/radiomap.csv\n").unwrap();
+        assert_eq!(p.radio_map_file, "/maps/radiomap.csv");
+        assert!(NodeParams::from_yaml("beacon_localization:\n  ros__parameters:\n    radio_map_file: 3\n").is_err());
     }
 
     #[test]

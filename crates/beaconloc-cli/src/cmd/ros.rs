@@ -120,6 +120,20 @@ fn inputs(a: &RosArgs, settings: &Settings) -> Result<(Option<Scenario>, Scenari
 /// The localizer, with the map to publish on /map when there is one.
 fn node_core(a: &RosArgs, settings: &Settings, base: &Scenario, replay: Option<&Scenario>) -> Result<NodeCore> {
     let with_odometry = settings.params.use_odometry && replay.is_none_or(|s| !s.odom.is_empty());
+    let radio_map = match (&settings.params.radio_map_file, &a.replay) {
+        (f, _) if !f.is_empty() => Some(PathBuf::from(f)),
+        (_, Some(dir)) if dir.join(beaconloc_io::RADIOMAP_FILE).is_file() => Some(dir.join(beaconloc_io::RADIOMAP_FILE)),
+        _ => None,
+    };
+    let mut settings = settings.clone();
+    match radio_map {
+        Some(path) => {
+            let (map, skipped) = beaconloc_io::read_radiomap(&path, &base.beacons).with_context(|| format!("reading the radio map {}", path.display()))?;
+            eprintln!("measurement model: radio map {} ({} x {} cells of {:.2} m, {skipped} rows of other beacons skipped)", path.display(), map.width, map.height, map.resolution_m);
+            settings.config.pf.radio_map = Some(std::sync::Arc::new(map));
+        }
+        None => eprintln!("measurement model: path loss (no radio_map_file, no radiomap.csv in the replayed folder)"),
+    }
     let mut core = NodeCore::new(settings.clone(), base, with_odometry).context("starting the localizer")?;
     let map_yaml = match (&settings.params.map_file, &a.replay) {
         (f, _) if !f.is_empty() => Some(PathBuf::from(f)),
