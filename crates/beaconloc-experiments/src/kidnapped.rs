@@ -512,32 +512,6 @@ fn run_job(job: Job, maps: &LearnedMaps) -> Result<JobResult> {
     })
 }
 
-/// Runs `jobs` on up to `threads` threads; results in job order (so the
-/// output does not depend on the thread count).
-fn run_jobs(jobs: &[Job], threads: usize, maps: &LearnedMaps) -> Result<Vec<JobResult>> {
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<JobResult>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|sc| {
-        for _ in 0..threads.clamp(1, jobs.len().max(1)) {
-            sc.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&job) = jobs.get(i) else { break };
-                let r = run_job(job, maps);
-                if let Ok(mut slot) = slots[i].lock() {
-                    *slot = Some(r);
-                }
-            });
-        }
-    });
-    slots
-        .into_iter()
-        .map(|m| match m.into_inner() {
-            Ok(Some(r)) => r,
-            _ => Err(Error::NotEnoughData("a worker thread stopped without a result".into())),
-        })
-        .collect()
-}
-
 /// Runs the experiment from `seed` with `sizes`, on as many threads as the
 /// machine has (the result does not depend on it).
 pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
@@ -550,7 +524,6 @@ pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
     for dest in [Destination::SameSpot, Destination::Elsewhere] {
         jobs.extend((0..sizes.kidnap_seeds).map(|k| Job::Kidnap(seed.wrapping_add(k), dest)));
     }
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let twins = learn_map(&normal_drive(SURVEY_SEED, 360.0)?)?.0;
     let row = if sizes.row_seeds > 0 { Some(learn_map(&row_drive(SURVEY_SEED)?)?.0) } else { None };
     let maps = LearnedMaps { twins, row };
@@ -559,7 +532,7 @@ pub fn compute(seed: u64, sizes: Sizes) -> Result<Kidnapped> {
     let mut false_reinits: Vec<FalseReinits> =
         MethodKey::ALL.iter().map(|&method| FalseReinits { method, count: 0, hours: 0.0, mean_error_m: 0.0 }).collect();
     let mut err_sums = vec![(0.0, 0usize); MethodKey::ALL.len()];
-    for r in run_jobs(&jobs, threads, &maps)? {
+    for r in crate::par_map(&jobs, |&job| run_job(job, &maps))? {
         match r {
             JobResult::Kidnap(t) => trials.push(t),
             JobResult::Global(g) => global.push(g),

@@ -449,10 +449,7 @@ fn radio_map_row(train: &[&Scenario], test: &Scenario, own: &[PathLossModel], cf
         points.extend(survey::from_recording(&t.rssi, &poses, nb, 1.0, 0.75));
     }
     let map = RssiMap::fit(&test.beacons, own, &points, &MapConfig::default())?;
-    let (sigma, eps) = match cfg.pf.likelihood {
-        beaconloc::pipeline::LikelihoodChoice::Rssi { sigma_db, outlier_weight } => (sigma_db, outlier_weight),
-        beaconloc::pipeline::LikelihoodChoice::Range { .. } => (cfg.sigma_db, beaconloc::pipeline::OUTLIER_WEIGHT),
-    };
+    let (sigma, eps) = cfg.pf.rssi_spread_and_outlier(cfg.sigma_db);
     let c = cross_validate(&test.beacons, own, &points, &map, sigma, eps, beaconloc::pf::measurement::OUTLIER_SPAN_DB)?;
     let mut with = cfg.clone();
     with.pf.radio_map = Some(std::sync::Arc::new(map));

@@ -100,32 +100,6 @@ pub fn run_one(preset: &str, cfg: &SimConfig, seed: u64) -> Result<RunResult> {
     })
 }
 
-/// Runs `jobs` on every core; results in job order.
-fn par_map<T: Sync, U: Send>(jobs: &[T], f: impl Fn(&T) -> Result<U> + Sync) -> Result<Vec<U>> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<U>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|sc| {
-        for _ in 0..threads.clamp(1, jobs.len().max(1)) {
-            sc.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(job) = jobs.get(i) else { break };
-                let r = f(job);
-                if let Ok(mut slot) = slots[i].lock() {
-                    *slot = Some(r);
-                }
-            });
-        }
-    });
-    slots
-        .into_iter()
-        .map(|m| match m.into_inner() {
-            Ok(Some(r)) => r,
-            _ => Err(crate::Error::NotEnoughData("a worker thread stopped without a result".into())),
-        })
-        .collect()
-}
-
 /// Runs the experiment: seeds `seed..seed + n_seeds` on `presets`, and
 /// the sweep with the first seed.
 pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool) -> Result<RadioMapResults> {
@@ -135,7 +109,7 @@ pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool) -> Result
             jobs.push((p.to_string(), sim::preset(p)?, seed + k));
         }
     }
-    let presets = par_map(&jobs, |(p, c, s)| run_one(p, c, *s))?;
+    let presets = crate::par_map(&jobs, |(p, c, s)| run_one(p, c, *s))?;
     let mut sweep_jobs = Vec::new();
     if sweep {
         for h in SPACINGS_M {
@@ -144,7 +118,7 @@ pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool) -> Result
             sweep_jobs.push((SWEEP_PRESET.to_string(), c, seed));
         }
     }
-    let sweep = par_map(&sweep_jobs, |(p, c, s)| run_one(p, c, *s))?;
+    let sweep = crate::par_map(&sweep_jobs, |(p, c, s)| run_one(p, c, *s))?;
     Ok(RadioMapResults { presets, sweep })
 }
 

@@ -105,8 +105,15 @@ impl RadioMapLikelihood {
 
     fn ll_at(&self, x: f64, y: f64, obs: &[BeaconObs], dt_s: f64) -> f64 {
         let (c, _) = self.map.cell(Point2::new(x, y));
+        let usable: Vec<BeaconObs> = obs.iter().filter(|o| self.usable(o)).copied().collect();
+        self.temper(obs, dt_s) * self.cell_ll(&usable, c)
+    }
+
+    /// The untempered log-likelihood of the usable observations `usable`
+    /// at cell `c`, in groups of [`GROUP`] factors, in the order
+    /// [`RadioMapLikelihood::weigh`]'s loop uses.
+    fn cell_ll(&self, usable: &[BeaconObs], c: usize) -> f64 {
         let mut total = 0.0;
-        let usable: Vec<&BeaconObs> = obs.iter().filter(|o| self.usable(o)).collect();
         for group in usable.chunks(GROUP) {
             let mut prod = 1.0;
             for o in group {
@@ -114,7 +121,7 @@ impl RadioMapLikelihood {
             }
             total += approx::ln_approx(prod);
         }
-        self.temper(obs, dt_s) * total
+        total
     }
 
     fn weigh_over(&self, p: &mut Particles, obs: &[BeaconObs], dt_s: f64) {
@@ -241,16 +248,7 @@ impl MapLikelihoodSource<'_> {
             let map = &self.model.map;
             let usable: Vec<BeaconObs> = self.obs.iter().filter(|o| self.model.usable(o)).copied().collect();
             let temper = self.model.temper(&usable, self.dt_s);
-            let ll: Vec<f64> = (0..map.cells())
-                .map(|c| {
-                    let mut total = 0.0;
-                    for group in usable.chunks(GROUP) {
-                        let prod: f64 = group.iter().map(|o| self.model.factor(o, c)).product();
-                        total += approx::ln_approx(prod);
-                    }
-                    temper * total
-                })
-                .collect();
+            let ll: Vec<f64> = (0..map.cells()).map(|c| temper * self.model.cell_ll(&usable, c)).collect();
             let best = ll.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let mut acc = 0.0;
             ll.iter()

@@ -57,10 +57,7 @@ impl BleModel {
     /// The model `pf` describes. Errors: invalid likelihood parameters.
     pub fn from_settings(pf: &PfSettings) -> Result<Self> {
         if let Some(map) = &pf.radio_map {
-            let eps = match pf.likelihood {
-                LikelihoodChoice::Rssi { outlier_weight, .. } => outlier_weight,
-                LikelihoodChoice::Range { .. } => super::config::OUTLIER_WEIGHT,
-            };
+            let (_, eps) = pf.rssi_spread_and_outlier(0.0);
             return Ok(BleModel::RadioMap(Box::new(RadioMapLikelihood::new(map.clone(), eps, OUTLIER_SPAN_DB, pf.radio_map_budget)?)));
         }
         Ok(match pf.likelihood {

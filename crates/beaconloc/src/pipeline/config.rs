@@ -282,6 +282,19 @@ pub const OUTLIER_WEIGHT: f64 = 0.05;
 /// radiomap`), never on the recordings it is checked on.
 pub const RADIO_MAP_BUDGET: f64 = 10.0;
 
+impl PfSettings {
+    /// The RSSI likelihoods' `(sigma_db, outlier_weight)`: the configured
+    /// ones with the RSSI likelihood, else `sigma_db` and
+    /// [`OUTLIER_WEIGHT`] (what the radio map and its cross-validation use
+    /// whatever `likelihood` says).
+    pub fn rssi_spread_and_outlier(&self, sigma_db: f64) -> (f64, f64) {
+        match self.likelihood {
+            LikelihoodChoice::Rssi { sigma_db, outlier_weight } => (sigma_db, outlier_weight),
+            LikelihoodChoice::Range { .. } => (sigma_db, OUTLIER_WEIGHT),
+        }
+    }
+}
+
 /// Everything [`super::locate`] needs besides the scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocateConfig {

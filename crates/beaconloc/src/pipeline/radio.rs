@@ -9,7 +9,7 @@
 
 use std::sync::Arc;
 
-use super::config::{LikelihoodChoice, LocateConfig, OUTLIER_WEIGHT};
+use super::config::LocateConfig;
 use crate::error::Result;
 use crate::pf::measurement::OUTLIER_SPAN_DB;
 use crate::radiomap::{cross_validate, survey, Comparison, MapConfig, RssiMap};
@@ -26,14 +26,6 @@ pub struct ModelChoice {
     pub summary: String,
 }
 
-/// The spread the path-loss likelihood of `cfg` gives a reading, dB.
-fn path_loss_sigma(cfg: &LocateConfig) -> f64 {
-    match cfg.pf.likelihood {
-        LikelihoodChoice::Rssi { sigma_db, .. } => sigma_db,
-        LikelihoodChoice::Range { .. } => cfg.sigma_db,
-    }
-}
-
 /// Fits a radio map on `s.fingerprints` and keeps it when it predicts
 /// held-out survey readings better than `models` do. No survey: the
 /// path-loss model. Errors: only a survey that cannot be fitted at all
@@ -44,11 +36,8 @@ pub fn choose_model(s: &Scenario, models: &[PathLossModel], cfg: &LocateConfig) 
     }
     let (points, _skipped) = survey::from_fingerprints(&s.fingerprints, s.beacons.len());
     let map = RssiMap::fit(&s.beacons, models, &points, &MapConfig::default())?;
-    let eps = match cfg.pf.likelihood {
-        LikelihoodChoice::Rssi { outlier_weight, .. } => outlier_weight,
-        LikelihoodChoice::Range { .. } => OUTLIER_WEIGHT,
-    };
-    let c = cross_validate(&s.beacons, models, &points, &map, path_loss_sigma(cfg), eps, OUTLIER_SPAN_DB)?;
+    let (sigma, eps) = cfg.pf.rssi_spread_and_outlier(cfg.sigma_db);
+    let c = cross_validate(&s.beacons, models, &points, &map, sigma, eps, OUTLIER_SPAN_DB)?;
     let why = format!(
         "held-out survey log-likelihood {:.2} vs {:.2} for path loss, {} readings at {} points",
         c.map_lpd, c.path_loss_lpd, c.n, points.len()
