@@ -58,6 +58,7 @@ radio:
     sigma_db: 3.0
     decorrelation_m: 2.0
     modes: 512
+    # building_seed: 7        # the building's own shadowing, the same on every --seed (default: drawn from --seed)
   fading:                     # Rician, K(d) = rician_k * d^-k_distance_exponent; enabled: false turns it off
     rician_k: 4.0
     k_distance_exponent: 0.5

@@ -173,6 +173,7 @@ struct ShadowingSpec {
     sigma_db: Option<f64>,
     decorrelation_m: Option<f64>,
     modes: Option<usize>,
+    building_seed: Option<u64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -369,6 +370,9 @@ fn apply_radio(radio: &mut RadioConfig, r: RadioSpec) -> Result<(), FieldError> 
         set(&mut sh.sigma_db, s.sigma_db);
         set(&mut sh.decorrelation_m, s.decorrelation_m);
         set(&mut sh.modes, s.modes);
+        if s.building_seed.is_some() {
+            sh.building_seed = s.building_seed;
+        }
     }
     if let Some(f) = r.fading {
         apply_fading(&mut radio.fading, f)?;

@@ -36,11 +36,17 @@ pub struct ShadowingConfig {
     /// Plane waves summed per field (more: closer to Gaussian and to the
     /// exact covariance in one realization; cost is linear).
     pub modes: usize,
+    /// The building's own seed: when set, the fields are drawn from it
+    /// alone, so every run of the building (each `--seed`) sees the same
+    /// shadowing, as drives through one real building do, and a radio map
+    /// learned on one drive holds on the next. `None`: drawn from the
+    /// run's seed (a new building per run).
+    pub building_seed: Option<u64>,
 }
 
 impl Default for ShadowingConfig {
     fn default() -> Self {
-        ShadowingConfig { sigma_db: 0.0, decorrelation_m: 2.0, modes: 512 }
+        ShadowingConfig { sigma_db: 0.0, decorrelation_m: 2.0, modes: 512, building_seed: None }
     }
 }
 
@@ -492,7 +498,7 @@ mod tests {
 
     #[test]
     fn shadowing_field_is_a_function_of_position() {
-        let cfg = ShadowingConfig { sigma_db: 4.0, decorrelation_m: 2.0, modes: 64 };
+        let cfg = ShadowingConfig { sigma_db: 4.0, decorrelation_m: 2.0, modes: 64, building_seed: None };
         let f = ShadowingField::new(&cfg, &mut crate::seeded_rng(1)).unwrap();
         let p = Point2::new(3.0, -2.0);
         assert_eq!(f.value_db(p), f.value_db(p));

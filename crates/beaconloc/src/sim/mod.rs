@@ -325,10 +325,19 @@ pub fn simulate_with<M: MotionModel, O: Obstacles + ?Sized, R: Rng + ?Sized>(
     let duration = route.duration_s();
     let radio = &cfg.radio;
 
+    let mut building_rng = radio.shadowing.building_seed.map(crate::seeded_rng);
     let fields: Vec<ShadowingField> = cfg
         .beacons
         .iter()
-        .map(|_| if radio.shadowing.sigma_db > 0.0 { ShadowingField::new(&radio.shadowing, rng) } else { Ok(ShadowingField::zero()) })
+        .map(|_| {
+            if radio.shadowing.sigma_db <= 0.0 {
+                return Ok(ShadowingField::zero());
+            }
+            match building_rng.as_mut() {
+                Some(b) => ShadowingField::new(&radio.shadowing, b),
+                None => ShadowingField::new(&radio.shadowing, rng),
+            }
+        })
         .collect::<Result<_>>()?;
     let scan = ScanSchedule::new(&radio.scan, duration, rng)?;
 
@@ -718,6 +727,31 @@ mod tests {
         let (first, last) = (at(0), at(2));
         assert!(first.iter().chain(&last).all(|&v| v == first[0]), "{first:?} {last:?}");
         assert!(at(1).iter().all(|&v| v != first[0]));
+    }
+
+    #[test]
+    fn a_building_seed_gives_every_run_the_same_shadowing() {
+        // Parked at one point: without noise the RSSI there is the path
+        // loss plus that beacon's shadowing at the point.
+        let cfg = |building_seed| SimConfig {
+            beacons: vec![SimBeacon { beacon: Beacon::new("a", 0.0, 3.0), true_model: PathLossModel { rssi_at_1m_dbm: -59.0, path_loss_exponent: 2.0 } }],
+            radio: RadioConfig {
+                sigma_db: 0.0,
+                shadowing: ShadowingConfig { building_seed, ..shadowing_only(4.0, 1.0).shadowing },
+                ..shadowing_only(4.0, 1.0)
+            },
+            route: RouteConfig { points: vec![Point2::new(2.0, 1.0)], dwell_s: 2.0, speed_mps: 1.0, ..RouteConfig::default() },
+            ..SimConfig::default()
+        };
+        let first = |c: &SimConfig, seed: u64| {
+            let (s, _) = simulate(c, &ThesisOdometry::new([0.0; 4]).unwrap(), &mut crate::seeded_rng(seed)).unwrap();
+            s.rssi.last().unwrap().rssi_dbm
+        };
+        let fixed = cfg(Some(9));
+        assert_eq!(first(&fixed, 1), first(&fixed, 2));
+        assert_ne!(first(&fixed, 1), first(&cfg(Some(10)), 1));
+        let per_run = cfg(None);
+        assert_ne!(first(&per_run, 1), first(&per_run, 2));
     }
 
     #[test]

@@ -483,6 +483,10 @@ fn row_building(n_rooms: usize) -> Result<(FloorPlan, BeaconSpec)> {
 /// The tour of one room of [`row_building`], relative to its west wall.
 const ROW_TOUR: [(f64, f64); 6] = [(2.0, 3.2), (5.0, 3.0), (5.0, 5.8), (2.5, 6.0), (1.5, 4.5), (3.0, 3.5)];
 
+/// The seed of the shadowing of [`row_building`]'s rooms (see
+/// [`super::ShadowingConfig::building_seed`]).
+pub const ROW_BUILDING_SEED: u64 = 601;
+
 /// A laser preset on [`row_building`]'s rooms: the same radio as
 /// [`twin_rooms`], the thesis robot's URG-04LX at 5 Hz, 5 s stops.
 fn row_config(n_rooms: usize, route_pts: Vec<(f64, f64)>) -> Result<SimConfig> {
@@ -490,9 +494,13 @@ fn row_config(n_rooms: usize, route_pts: Vec<(f64, f64)>) -> Result<SimConfig> {
     let spec_ref: Vec<(&str, f64, f64)> = spec.iter().map(|(s, x, y)| (s.as_str(), *x, *y)).collect();
     let len = n_rooms as f64 * ROW_PITCH_M - (ROW_PITCH_M - ROW_ROOM_W);
     let p = Point2::new;
+    let mut radio = room_radio();
+    // One building, whatever the run's seed: the kidnapped experiment
+    // learns its radio map on one drive and localizes on others.
+    radio.shadowing.building_seed = Some(ROW_BUILDING_SEED);
     Ok(SimConfig {
         beacons: beacons(&spec_ref, 1.0, spread(spec_ref.len(), 601, -59.0, 2.0, 2.0, 0.15)),
-        radio: room_radio(),
+        radio,
         route: RouteConfig { start: Pose2::new(3.0, 3.5, 0.0), points: pts(&route_pts), dwell_s: 5.0, ..RouteConfig::default() },
         calibration_distances_m: vec![0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0],
         calibration_samples: 20,
