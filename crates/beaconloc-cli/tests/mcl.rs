@@ -210,3 +210,32 @@ fn bad_input_is_an_error_naming_what_is_wrong() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("/nonexistent/map.yaml"), "{}", stderr(&out));
 }
+
+#[test]
+fn calibrate_odometry_finds_the_wheel_errors_the_simulator_put_in() {
+    // kidnap-twins with a wheel radius 3 % and a track 15 % too large: the
+    // fused filter's calibrator finds both, with the right signs and sizes
+    // (`experiment radiomap` measures the accuracy over 100 m; this drive
+    // has only about 20 m of confident poses, so the bounds are wide but
+    // exclude no calibration at all, 0 %, and an inverted one), and the
+    // filter tracks as well as without the bias.
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("biased.yaml");
+    std::fs::write(&cfg, "preset: kidnap-twins\nodometry:\n  wheel_radius_error: 0.03\n  track_width_error: 0.15\n").unwrap();
+    let s = tmp.path().join("b");
+    ok(bin().args(["simulate", "--seed", "1", "--config"]).arg(&cfg).arg("--out").arg(&s));
+    let poses = tmp.path().join("p.csv");
+    let out = run(bin().arg("mcl").arg(&s).args(["--ble", "--calibrate-odometry", "--out"]).arg(&poses));
+    assert!(out.status.success(), "{}", stderr(&out));
+    let err = stderr(&out);
+    let line = err.lines().find(|l| l.starts_with("odometry calibration after")).unwrap_or_else(|| panic!("no calibration line:\n{err}"));
+    let pct = |key: &str| -> f64 {
+        let rest = &line[line.find(key).unwrap_or_else(|| panic!("{key} in `{line}`")) + key.len()..];
+        rest.trim_start().split(' ').next().unwrap().parse().unwrap_or_else(|e| panic!("{key} in `{line}`: {e}"))
+    };
+    let (radius, track) = (pct("wheel radius"), pct("track"));
+    assert!(radius > 0.5 && radius < 8.0 && track > 7.0 && track < 30.0, "{line}");
+    let e = errors(&s, &poses, "amcl-ble");
+    let before = mean(e.iter().filter(|x| x.0 < KIDNAP_T_S).map(|x| x.1));
+    assert!(before < 0.15, "mean error before the kidnapping {before} m");
+}

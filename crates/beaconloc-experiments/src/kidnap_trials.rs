@@ -132,7 +132,13 @@ fn tour_and_cross(k: usize, next: usize) -> Vec<(f64, f64)> {
 /// rooms (a tour of each, the corridor between) for at least `min_s`
 /// seconds.
 pub fn normal_drive(seed: u64, min_s: f64) -> Result<Trial> {
+    normal_drive_with(seed, min_s, sim::OdometryErrors::default())
+}
+
+/// [`normal_drive`] with systematic odometry `errors`.
+pub fn normal_drive_with(seed: u64, min_s: f64, errors: sim::OdometryErrors) -> Result<Trial> {
     let mut cfg = sim::kidnap_twins()?;
+    cfg.odometry.errors = errors;
     cfg.route.kidnaps.clear();
     let mut pts = Vec::new();
     loop {

@@ -34,6 +34,7 @@ pub mod heatmap;
 pub mod kidnap_trials;
 pub mod kidnapped;
 pub mod localization;
+pub mod odometry;
 pub mod plot;
 pub mod public_recordings;
 pub mod radiomap;

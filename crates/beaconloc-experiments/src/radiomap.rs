@@ -52,6 +52,8 @@ pub struct RadioMapResults {
     pub presets: Vec<RunResult>,
     /// The spacing sweep on [`SWEEP_PRESET`].
     pub sweep: Vec<RunResult>,
+    /// The odometry section ([`crate::odometry`]).
+    pub odometry: Vec<crate::odometry::OdoRow>,
 }
 
 /// The building the spacing sweep runs on.
@@ -102,7 +104,7 @@ pub fn run_one(preset: &str, cfg: &SimConfig, seed: u64) -> Result<RunResult> {
 
 /// Runs the experiment: seeds `seed..seed + n_seeds` on `presets`, and
 /// the sweep with the first seed.
-pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool) -> Result<RadioMapResults> {
+pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool, n_drives: u64) -> Result<RadioMapResults> {
     let mut jobs = Vec::new();
     for &p in presets {
         for k in 0..n_seeds {
@@ -119,7 +121,13 @@ pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool) -> Result
         }
     }
     let sweep = crate::par_map(&sweep_jobs, |(p, c, s)| run_one(p, c, *s))?;
-    Ok(RadioMapResults { presets, sweep })
+    let odometry = if n_drives > 0 {
+        let twins = crate::kidnapped::learn_map(&crate::kidnap_trials::normal_drive(crate::kidnapped::SURVEY_SEED, 360.0)?)?.0;
+        crate::odometry::compute(seed, n_drives, &twins)?
+    } else {
+        Vec::new()
+    };
+    Ok(RadioMapResults { presets, sweep, odometry })
 }
 
 /// Mean over runs of method `m` (runs without a value left out).
@@ -186,12 +194,86 @@ pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result
         head.push("default chose");
         md.push_str(&md_table(&head, &rows));
     }
+    md_odometry(&mut md, &r.odometry, &mut headline);
+    if !r.odometry.is_empty() {
+        let mut c = Csv::new(&["seed", "driven_m", "fused_perfect_m", "fused_biased_m", "fused_calibrated_m", "ble_perfect_m", "ble_biased_m", "wheel_radius_error", "track_error"]);
+        for o in &r.odometry {
+            let g = |f: fn(&beaconloc::pf::OdometryGains) -> f64| o.gains.as_ref().map_or(String::new(), |g| num(f(g)));
+            let mut row = vec![o.seed.to_string(), num(o.driven_m)];
+            row.extend(o.fused_m.iter().chain(&o.ble_m).map(|v| num(*v)));
+            row.push(g(|g| g.wheel_radius_error()));
+            row.push(g(|g| g.track_error()));
+            c.row(row);
+        }
+        files.push(c.write(&dir.join("odometry.csv"))?);
+    }
     files.extend(plot_errors(r, dir)?);
     let _ = writeln!(md, "\n![mean error per preset and method](errors.png)");
     let path = dir.join("report.md");
     report::write_file(&path, md.as_bytes())?;
     files.push(path);
     Ok(Outcome { name: "radiomap", title: "PF on a learned radio map vs path loss vs kNN (beyond the thesis)", headline, files })
+}
+
+/// The odometry section of report.md.
+fn md_odometry(md: &mut String, rows: &[crate::odometry::OdoRow], headline: &mut Vec<(String, String)>) {
+    use crate::odometry::{READ_AFTER_M, TRACK_ERROR, WHEEL_RADIUS_ERROR};
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## Odometry that calibrates itself\n\nkidnap-twins drives of about {READ_AFTER_M} m (seeds {}..{}), the self-surveyed radio map, the known start; the odometry's wheel radius assumed {:.0} % and its track {:.0} % too large (plus the thesis's random odometry noise). Mean error in m; the scales are the calibrating fused filter's after {READ_AFTER_M} m, as errors of the radius and track.\n",
+        rows[0].seed,
+        rows[rows.len() - 1].seed,
+        100.0 * WHEEL_RADIUS_ERROR,
+        100.0 * TRACK_ERROR
+    );
+    let f = |v: f64| format!("{v:.3}");
+    let pct = |v: Option<f64>| v.map_or("-".into(), |x| format!("{:+.1} %", 100.0 * x));
+    let mut table: Vec<Vec<String>> = rows
+        .iter()
+        .map(|o| {
+            vec![
+                o.seed.to_string(),
+                format!("{:.0}", o.driven_m),
+                f(o.fused_m[0]),
+                f(o.fused_m[1]),
+                f(o.fused_m[2]),
+                f(o.ble_m[0]),
+                f(o.ble_m[1]),
+                pct(o.gains.map(|g| g.wheel_radius_error())),
+                pct(o.gains.map(|g| g.track_error())),
+            ]
+        })
+        .collect();
+    let n = rows.len() as f64;
+    let mean = |k: fn(&crate::odometry::OdoRow) -> f64| rows.iter().map(k).sum::<f64>() / n;
+    let (fp, fb, fc) = (mean(|o| o.fused_m[0]), mean(|o| o.fused_m[1]), mean(|o| o.fused_m[2]));
+    let (bp, bb) = (mean(|o| o.ble_m[0]), mean(|o| o.ble_m[1]));
+    let er: Vec<f64> = rows.iter().filter_map(|o| o.gains.map(|g| (g.wheel_radius_error() - WHEEL_RADIUS_ERROR).abs())).collect();
+    let et: Vec<f64> = rows.iter().filter_map(|o| o.gains.map(|g| (g.track_error() - TRACK_ERROR).abs())).collect();
+    let within = |v: &[f64], tol: f64| v.iter().filter(|&&x| x <= tol).count();
+    table.push(vec!["mean".into(), format!("{:.0}", mean(|o| o.driven_m)), f(fp), f(fb), f(fc), f(bp), f(bb), "".into(), "".into()]);
+    md.push_str(&md_table(
+        &["seed", "driven [m]", "fused, perfect odometry", "fused, biased", "fused, biased, calibrating", "BLE PF, perfect", "BLE PF, biased", "radius error found", "track error found"],
+        &table,
+    ));
+    let _ = writeln!(
+        md,
+        "\nBiased over perfect odometry: fused {:.2} (calibrating: {:.2}), BLE PF {:.2}. Scales after {READ_AFTER_M} m: radius within 1 % of the truth in {} of {}, track within 3 % in {} of {} (mean absolute error {:.1} % and {:.1} %).",
+        fb / fp,
+        fc / fp,
+        bb / bp,
+        within(&er, 0.01),
+        er.len(),
+        within(&et, 0.03),
+        et.len(),
+        100.0 * er.iter().sum::<f64>() / er.len().max(1) as f64,
+        100.0 * et.iter().sum::<f64>() / et.len().max(1) as f64,
+    );
+    headline.push(("fused error, biased odometry calibrating / perfect".into(), format!("{:.2}", fc / fp)));
+    headline.push(("BLE PF error, biased / perfect odometry".into(), format!("{:.2}", bb / bp)));
 }
 
 /// `errors.png` / `.svg`: each method's mean error (over seeds) per preset,
@@ -231,11 +313,11 @@ impl Experiment for RadioMapExperiment {
     }
     fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
         // Quick: one seed of the two small buildings, no sweep.
-        let (n, presets, sweep): (u64, &[&str], bool) = match scale {
-            Scale::Full => (5, &PRESETS, true),
-            Scale::Quick => (1, &["thesis-lab", "twin-rooms"], false),
+        let (n, presets, sweep, drives): (u64, &[&str], bool, u64) = match scale {
+            Scale::Full => (5, &PRESETS, true, 10),
+            Scale::Quick => (1, &["thesis-lab", "twin-rooms"], false, 1),
         };
-        let r = compute(seed, n, presets, sweep)?;
+        let r = compute(seed, n, presets, sweep, drives)?;
         write(&r, out_dir, seed, n)
     }
 }

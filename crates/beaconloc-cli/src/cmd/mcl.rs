@@ -21,7 +21,7 @@ use beaconloc::world::grid::OccupancyGrid;
 use beaconloc::world::laser::LaserScan;
 use beaconloc::pipeline::{Calibrate, LocateConfig, LocateObserver};
 use beaconloc::pf::motion::BOOK_ALPHA;
-use beaconloc::pf::BookOdometry;
+use beaconloc::pf::{BookOdometry, OdometryCalibration};
 use beaconloc::{OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};
 use beaconloc_io::format_f64;
 
@@ -144,6 +144,12 @@ pub struct MclArgs {
     /// Seed of the filters' random numbers.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Calibrate the odometry's wheel-radius and track scales online from
+    /// the filter's confident poses and predict with the corrected
+    /// odometry; the scales found are printed at the end (see
+    /// docs/laser-mcl-and-supervisor.md).
+    #[arg(long)]
+    pub calibrate_odometry: bool,
     /// Write one row per filter update: t,n_particles,injected,reinit,mahalanobis
     /// (mahalanobis empty without --ble or without a BLE fix).
     #[arg(long, value_name = "EVENTS.csv")]
@@ -217,6 +223,7 @@ fn fused_config(a: &MclArgs) -> Result<FusedConfig> {
         gate_hold_s: a.hold,
         gate_cooldown_s: a.cooldown,
         seed: a.seed,
+        odometry_calibration: a.calibrate_odometry.then(OdometryCalibration::default),
         ..FusedConfig::default()
     };
     cfg.validate().map_err(|e| usage(e.to_string()))?;
@@ -410,6 +417,9 @@ pub fn run(a: MclArgs) -> Result<()> {
     }
     drop(bar);
 
+    if let Some(g) = loc.odometry_gains() {
+        eprintln!("{}", g.summary());
+    }
     let st = loc.stats();
     eprintln!(
         "{label}: {} scans, {} updates, {} gated (moved less than --update-min-d / --update-min-a), {} skipped (bad or out of order), \

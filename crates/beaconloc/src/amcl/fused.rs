@@ -53,7 +53,7 @@ use crate::pipeline::config::{LocateConfig, LocateStats, Method};
 use crate::pipeline::online::OnlineLocator;
 use crate::pf::estimate::{estimate, Estimate, EstimateKind};
 use crate::pf::{
-    BeaconObs, MotionModel, OdomDelta, ParticleSource, Particles, UpdateGate,
+    BeaconObs, MotionModel, OdomDelta, OdometryCalibration, OdometryCalibrator, ParticleSource, Particles, UpdateGate,
 };
 use crate::{wrap_angle, Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, SeededRng};
 
@@ -105,7 +105,12 @@ pub struct FusedConfig {
     /// Seed of AMCL's random numbers (the BLE filter uses the
     /// [`LocateConfig`]'s seed).
     pub seed: u64,
+    /// Calibrate the odometry online ([`crate::pf::odometry_gains`]) from
+    /// the filter's own confident poses: AMCL then predicts with the
+    /// corrected odometry. `None`: the odometry as it is.
+    pub odometry_calibration: Option<OdometryCalibration>,
 }
+
 
 impl Default for FusedConfig {
     /// Fused; nav2_amcl's defaults with recovery on (alpha_slow 0.001,
@@ -126,6 +131,7 @@ impl Default for FusedConfig {
             ble_heading_max_std_rad: 20f64.to_radians(),
             initial_pose: None,
             seed: 1,
+            odometry_calibration: None,
         }
     }
 }
@@ -144,6 +150,9 @@ impl FusedConfig {
         non_negative("ble_heading_max_std_rad", self.ble_heading_max_std_rad)?;
         if let Some((p, sxy, st)) = self.initial_pose {
             crate::pf::GaussianAround::new(p, sxy, st)?;
+        }
+        if let Some(c) = &self.odometry_calibration {
+            c.validate()?;
         }
         Ok(())
     }
@@ -291,6 +300,7 @@ pub struct FusedLocalizer<L: LaserModel, M: MotionModel> {
     last_scan_t: Option<f64>,
     stats: FusedStats,
     outcome: Option<FusedOutcome>,
+    calibrator: Option<OdometryCalibrator>,
 }
 
 impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
@@ -335,6 +345,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                 })
             }
         };
+        let calibrator = cfg.odometry_calibration.map(OdometryCalibrator::new).transpose()?;
         Ok(FusedLocalizer {
             gate: DisagreementGate::new(cfg.gate_threshold, cfg.gate_hold_s, cfg.gate_cooldown_s)?,
             update_gate: cfg.amcl.gate(),
@@ -349,7 +360,14 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
             last_scan_t: None,
             stats: FusedStats::default(),
             outcome: None,
+            calibrator,
         })
+    }
+
+    /// The odometry calibrator's gains ([`FusedConfig::odometry_calibration`]);
+    /// `None` when not calibrating.
+    pub fn odometry_gains(&self) -> Option<crate::pf::OdometryGains> {
+        self.calibrator.as_ref().map(|c| c.gains())
     }
 
     /// The method label for poses.csv: `amcl` or `amcl-ble`.
@@ -415,7 +433,10 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
                 self.stats.gated_scans += 1;
                 return None;
             }
-            let delta = OdomDelta::between(odom_prev, odom_now);
+            let mut delta = OdomDelta::between(odom_prev, odom_now);
+            if let Some(c) = &self.calibrator {
+                delta = c.corrected(&delta);
+            }
             self.amcl.predict(&self.motion, &delta, t - t_prev, &mut self.rng);
         }
         self.last_update = Some((t, odom_now));
@@ -472,6 +493,11 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
             self.stats.weight_resets += 1;
         }
         let e = self.amcl.estimate();
+        if let (Some(c), Some((_, odom))) = (&mut self.calibrator, self.odom) {
+            // A re-initialization moved the pose without the robot moving.
+            let sd = if reinit { f64::INFINITY } else { e.covariance.xx.max(e.covariance.yy).sqrt() };
+            c.observe(t, e.pose, sd, e.var_theta.sqrt(), odom);
+        }
         self.outcome = Some(FusedOutcome {
             t_s: t,
             estimate: e,

@@ -483,7 +483,7 @@ fn row_building(n_rooms: usize) -> Result<(FloorPlan, BeaconSpec)> {
 /// The tour of one room of [`row_building`], relative to its west wall.
 const ROW_TOUR: [(f64, f64); 6] = [(2.0, 3.2), (5.0, 3.0), (5.0, 5.8), (2.5, 6.0), (1.5, 4.5), (3.0, 3.5)];
 
-/// The seed of the shadowing of [`row_building`]'s rooms (see
+/// The seed of the shadowing of the row buildings' rooms ([`kidnap_twins`], [`room_row`]; see
 /// [`super::ShadowingConfig::building_seed`]).
 pub const ROW_BUILDING_SEED: u64 = 601;
 
