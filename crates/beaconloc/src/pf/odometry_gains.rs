@@ -87,8 +87,18 @@ impl Default for OdometryCalibration {
     }
 }
 
-/// Scales outside this range are clamped: no real odometry is off by more
-/// than a factor of two.
+/// A pose step longer than `JUMP_FACTOR` times the odometry's plus
+/// [`JUMP_M`], or a turn larger than `JUMP_FACTOR` times its plus
+/// [`JUMP_RAD`], is a jump of the localizer, not motion.
+pub const JUMP_FACTOR: f64 = 2.0;
+/// See [`JUMP_FACTOR`], m.
+pub const JUMP_M: f64 = 0.3;
+/// See [`JUMP_FACTOR`], rad.
+pub const JUMP_RAD: f64 = 0.3;
+
+/// Scales outside this range are clamped, and a window whose ratio falls
+/// outside it is dropped: no real odometry is off by more than a factor
+/// of two.
 pub const SCALE_RANGE: (f64, f64) = (0.5, 2.0);
 
 impl OdometryCalibration {
@@ -183,6 +193,16 @@ impl OdometryCalibrator {
             return;
         };
         let step = OdomDelta::between(w.last_odom, odom);
+        // A pose that jumped where the odometry did not (a recovery, an
+        // injection winning, a cluster switch) is not motion: drop the
+        // window and start a new one here.
+        let seen_step = (seen.x - w.last_seen.x).hypot(seen.y - w.last_seen.y);
+        let seen_turn = wrap_angle(seen.theta - w.last_seen.theta).abs();
+        let odom_turn = wrap_angle(odom.theta - w.last_odom.theta).abs();
+        if seen_step > JUMP_FACTOR * step.trans.abs() + JUMP_M || seen_turn > JUMP_FACTOR * odom_turn + JUMP_RAD {
+            self.window = Some(Window::at(t_s, seen, odom));
+            return;
+        }
         self.driven_m += step.trans.abs();
         w.turn_seen += wrap_angle(seen.theta - w.last_seen.theta);
         w.turn_odom += wrap_angle(odom.theta - w.last_odom.theta);
@@ -195,10 +215,20 @@ impl OdometryCalibrator {
         // first pose whose noise carried it over the line, and the chords
         // and turns seen would come out long.
         if w.full {
-            if w.turn_seen.abs() >= self.cfg.min_turn_rad {
+            let plausible = |seen: f64, reported: f64| {
+                let r = reported / seen;
+                r.is_finite() && r >= SCALE_RANGE.0 && r <= SCALE_RANGE.1
+            };
+            let turned = w.turn_seen.abs() >= self.cfg.min_turn_rad;
+            let long = chord_seen >= self.cfg.min_chord_m;
+            if (turned && !plausible(w.turn_seen, w.turn_odom)) || (long && !plausible(chord_seen, chord_odom)) {
+                self.window = Some(Window::at(t_s, seen, odom));
+                return;
+            }
+            if turned {
                 self.turns.push(w.turn_seen, w.turn_odom);
             }
-            if w.turn_seen.abs() <= self.cfg.max_chord_turn_rad && w.turn_odom.abs() <= self.cfg.max_chord_turn_rad {
+            if long && w.turn_seen.abs() <= self.cfg.max_chord_turn_rad && w.turn_odom.abs() <= self.cfg.max_chord_turn_rad {
                 self.chords.push(chord_seen, chord_odom);
             }
             self.window = Some(Window::at(t_s, seen, odom));
@@ -375,6 +405,23 @@ mod tests {
         let want = (2.05 * 2.255 + prior) / (2.05 * 2.05 + prior);
         assert!((g.translation_scale() - want).abs() < 1e-9, "{}", g.summary());
         assert_eq!(g.rotation_scale(), 1.0);
+    }
+
+    #[test]
+    fn a_jump_of_the_localizer_is_not_motion() {
+        let mut c = OdometryCalibrator::new(OdometryCalibration::default()).unwrap();
+        let p = |x: f64| Pose2::new(x, 0.0, 0.0);
+        // Driving 0.5 m per pose, then the localizer jumps 7 m (a
+        // recovery into the twin room) while the odometry moves 0.5 m.
+        c.observe(0.0, p(0.0), 0.05, 0.01, p(0.0));
+        c.observe(1.0, p(0.5), 0.05, 0.01, p(0.5));
+        c.observe(2.0, p(7.5), 0.05, 0.01, p(1.0));
+        c.observe(3.0, p(8.0), 0.05, 0.01, p(1.5));
+        c.observe(4.0, p(8.5), 0.05, 0.01, p(2.0));
+        c.observe(5.0, p(9.0), 0.05, 0.01, p(2.5));
+        let g = c.gains();
+        assert_eq!(g.fixes, 1, "{}", g.summary());
+        assert!((g.translation_scale() - 1.0).abs() < 1e-12, "{}", g.summary());
     }
 
     #[test]
