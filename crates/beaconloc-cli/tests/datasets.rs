@@ -90,6 +90,9 @@ fn danis_fixture_import_locate_with_map_calibrate_and_bench() {
         assert!(danis_mean(&rows, track, "naive 3-NN fingerprints", "radio map").is_finite());
         assert!(danis_mean(&rows, track, "particle filter + map", "per receiver").is_finite());
         assert!(danis_mean(&rows, track, "trilateration (Gauss-Newton)", "pooled").is_finite());
+        // The leave-one-track-out radio map (the docs' long run on the
+        // real tracks is `no-run`; this is the same code on the fixture).
+        assert!(danis_mean(&rows, track, "particle filter + map + radio map", "radio map: other tracks' truth").is_finite());
     }
 }
 
