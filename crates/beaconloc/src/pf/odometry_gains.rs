@@ -16,9 +16,9 @@
 //! worth [`OdometryCalibration::prior_windows`] windows. The filter then
 //! predicts with the reported motion divided by them.
 //!
-//! Why this regression and not the obvious filters, both tried first and
-//! measured on the simulator (`beaconloc experiment radiomap`'s odometry
-//! section): per-particle gains (the augmented-state particle filter)
+//! Why this regression and not the obvious filters, both built first and
+//! measured on the simulator's kidnap-twins drives (the notes of issue 13
+//! give the numbers): per-particle gains (the augmented-state particle filter)
 //! collapse within metres onto wrong values (the static-parameter
 //! degeneracy of Liu and West 2001); an extended Kalman filter on pose and
 //! gains regresses the other way, seen on reported, and with odometry
