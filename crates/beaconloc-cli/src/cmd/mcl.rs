@@ -230,6 +230,43 @@ fn fused_config(a: &MclArgs) -> Result<FusedConfig> {
     Ok(cfg)
 }
 
+/// stderr at the end of a run: the odometry scales found (with
+/// --calibrate-odometry), the filter's counts, and what was dropped.
+fn report_stats<L: LaserModel, M: beaconloc::pf::MotionModel>(label: &str, loc: &FusedLocalizer<L, M>) {
+    if let Some(g) = loc.odometry_gains() {
+        eprintln!("{}", g.summary());
+    }
+    let st = loc.stats();
+    eprintln!(
+        "{label}: {} scans, {} updates, {} gated (moved less than --update-min-d / --update-min-a), {} skipped (bad or out of order), \
+         {} injections ({} particles), {} re-initializations ({} particles), {} weight resets",
+        st.scans,
+        st.updates,
+        st.gated_scans,
+        st.skipped_scans,
+        st.collapse_injections,
+        st.injected_particles,
+        st.reinits,
+        st.reinit_particles,
+        st.weight_resets
+    );
+    let mut notes = Vec::new();
+    if st.nan_ranges > 0 {
+        notes.push(format!("{} NaN ranges", st.nan_ranges));
+    }
+    if st.dropped_odometry > 0 {
+        notes.push(format!("{} odometry samples dropped (non-finite or out of order)", st.dropped_odometry));
+    }
+    if let Some(b) = loc.ble_stats() {
+        if b.dropped_samples > 0 {
+            notes.push(format!("{} BLE samples dropped (out of order)", b.dropped_samples));
+        }
+    }
+    if !notes.is_empty() {
+        eprintln!("{label}: {}", notes.join("; "));
+    }
+}
+
 fn laser_model(a: &MclArgs, grid: &Arc<OccupancyGrid>, max_range_m: f64) -> Result<Box<dyn LaserModel>> {
     Ok(match a.laser_model {
         LaserModelKind::LikelihoodField => {
@@ -417,38 +454,7 @@ pub fn run(a: MclArgs) -> Result<()> {
     }
     drop(bar);
 
-    if let Some(g) = loc.odometry_gains() {
-        eprintln!("{}", g.summary());
-    }
-    let st = loc.stats();
-    eprintln!(
-        "{label}: {} scans, {} updates, {} gated (moved less than --update-min-d / --update-min-a), {} skipped (bad or out of order), \
-         {} injections ({} particles), {} re-initializations ({} particles), {} weight resets",
-        st.scans,
-        st.updates,
-        st.gated_scans,
-        st.skipped_scans,
-        st.collapse_injections,
-        st.injected_particles,
-        st.reinits,
-        st.reinit_particles,
-        st.weight_resets
-    );
-    let mut notes = Vec::new();
-    if st.nan_ranges > 0 {
-        notes.push(format!("{} NaN ranges", st.nan_ranges));
-    }
-    if st.dropped_odometry > 0 {
-        notes.push(format!("{} odometry samples dropped (non-finite or out of order)", st.dropped_odometry));
-    }
-    if let Some(b) = loc.ble_stats() {
-        if b.dropped_samples > 0 {
-            notes.push(format!("{} BLE samples dropped (out of order)", b.dropped_samples));
-        }
-    }
-    if !notes.is_empty() {
-        eprintln!("{label}: {}", notes.join("; "));
-    }
+    report_stats(label, &loc);
     if poses.is_empty() {
         bail!("{}: no pose estimated (no scan could be used)", scans_path.display());
     }
