@@ -30,7 +30,7 @@ use beaconloc::amcl::{AmclConfig, FusedConfig, FusedLocalizer, FusionMode, Likel
 use beaconloc::world::laser::LaserScan;
 use beaconloc::pipeline::{resolve_models, Calibrate, LocateConfig, Method};
 use beaconloc::pipeline::online::OnlineLocator;
-use beaconloc::pf::BookOdometry;
+use beaconloc::pf::{BookOdometry, OdometryCalibration};
 use beaconloc::amcl::supervisor::{Supervisor, SupervisorConfig};
 use beaconloc::world::grid::OccupancyGrid;
 use beaconloc::world::FloorPlan;
@@ -161,7 +161,7 @@ pub(crate) enum Ev<'a> {
 
 /// Every sample of `s` in time order; at equal times RSSI, then odometry,
 /// then scans (the order the streaming localizers require).
-pub(crate) fn events(s: &Scenario) -> Vec<Ev<'_>> {
+fn events(s: &Scenario) -> Vec<Ev<'_>> {
     let mut v: Vec<(f64, u8, Ev)> = Vec::with_capacity(s.rssi.len() + s.odom.len() + s.scans.len());
     v.extend(s.rssi.iter().map(|r| (r.t_s, 0, Ev::Rssi(*r))));
     v.extend(s.odom.iter().map(|o| (o.t_s, 1, Ev::Odom(*o))));
@@ -174,7 +174,7 @@ pub(crate) fn events(s: &Scenario) -> Vec<Ev<'_>> {
 /// stream, the fitted models, the map, its likelihood field and the walls.
 pub struct Prepared<'a> {
     trial: &'a Trial,
-    events: Vec<Ev<'a>>,
+    pub(crate) events: Vec<Ev<'a>>,
     models: Vec<PathLossModel>,
     grid: Arc<OccupancyGrid>,
     field: LikelihoodField,
@@ -183,6 +183,11 @@ pub struct Prepared<'a> {
 }
 
 impl<'a> Prepared<'a> {
+    /// The trial it was prepared from.
+    pub fn trial(&self) -> &'a Trial {
+        self.trial
+    }
+
     /// Prepares `trial` for [`run_method`]; `radio_map` is the building's
     /// self-surveyed map for the `*-radiomap` methods.
     pub fn new(trial: &'a Trial, radio_map: Option<Arc<RssiMap>>) -> Result<Self> {
@@ -202,7 +207,7 @@ impl<'a> Prepared<'a> {
 /// The BLE side's settings: `beaconloc locate`'s defaults with the map
 /// and `seed`, and either the walls (the floor plan the map came from) or,
 /// for the `*-radiomap` methods, the self-surveyed radio map instead.
-fn ble_config(p: &Prepared, seed: u64, method: MethodKey) -> Result<LocateConfig> {
+fn ble_config(p: &Prepared, seed: u64, method: MethodKey, start: Start) -> Result<LocateConfig> {
     let mut c = LocateConfig::default();
     if matches!(method, MethodKey::BlePfMap | MethodKey::FusedMap) {
         let map = p.radio_map.clone().ok_or_else(|| Error::NotEnoughData("no self-surveyed radio map for this building".into()))?;
@@ -215,12 +220,37 @@ fn ble_config(p: &Prepared, seed: u64, method: MethodKey) -> Result<LocateConfig
     // Half the CLI's 2000: the walls make the BLE likelihood the cost of
     // this experiment, and 1000 particles track as well here.
     c.pf.core.n_particles = 1000;
+    if start == Start::Known {
+        // The BLE side knows the start as well as the laser side does.
+        c.pf.initial_pose = Some((p.trial.cfg.route.start, 0.2, 0.1));
+    }
     c.validate()?;
     Ok(c)
 }
 
+/// The laser localizer of `method` (`amcl`, `amcl-recovery`, `fused`,
+/// `fused-radiomap`, and the supervisor's `amcl`) on `p` from `start`, calibrating its odometry with
+/// `cal` (`None`: off, as every method of this experiment).
+pub(crate) fn fused_localizer(
+    p: &Prepared,
+    method: MethodKey,
+    start: Start,
+    seed: u64,
+    cal: Option<OdometryCalibration>,
+) -> Result<FusedLocalizer<LikelihoodField, BookOdometry>> {
+    let (mode, rec) = match method {
+        MethodKey::Amcl | MethodKey::Supervised => (FusionMode::LaserOnly, false),
+        MethodKey::AmclRecovery => (FusionMode::LaserOnly, true),
+        _ => (FusionMode::Fused, true),
+    };
+    let ble = ble_config(p, seed, method, start)?;
+    let cfg = FusedConfig { odometry_calibration: cal, ..fused_config(p.trial, mode, rec, start, seed) };
+    let s = &p.trial.scenario;
+    Ok(FusedLocalizer::new(p.grid.clone(), p.field.clone(), motion()?, &s.beacons, &p.models, &ble, cfg)?)
+}
+
 /// The path-loss models fitted from the trial's calibration survey.
-pub(crate) fn fitted_models(trial: &Trial) -> Result<Vec<PathLossModel>> {
+fn fitted_models(trial: &Trial) -> Result<Vec<PathLossModel>> {
     let default = PathLossModel::DEFAULT;
     Ok(resolve_models(&trial.scenario, default, Calibrate::PerBeacon).into_iter().map(|r| r.0).collect())
 }
@@ -247,15 +277,11 @@ pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_
     let trial = p.trial;
     let s = &trial.scenario;
     let models = &p.models;
-    let mut ble = ble_config(p, seed, method)?;
-    if start == Start::Known {
-        // The BLE side knows the start as well as the laser side does.
-        ble.pf.initial_pose = Some((trial.cfg.route.start, 0.2, 0.1));
-    }
     let mut poses = Vec::new();
     let mut reinits = Vec::new();
     match method {
         MethodKey::BlePf | MethodKey::BlePfMap => {
+            let ble = ble_config(p, seed, method, start)?;
             let mut loc = OnlineLocator::new(&s.beacons, models, &[], Method::ParticleFilter, &ble, true)?;
             for &e in &p.events {
                 match e {
@@ -266,13 +292,7 @@ pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_
             }
         }
         MethodKey::Amcl | MethodKey::AmclRecovery | MethodKey::Fused | MethodKey::FusedMap => {
-            let (mode, rec) = match method {
-                MethodKey::Amcl => (FusionMode::LaserOnly, false),
-                MethodKey::AmclRecovery => (FusionMode::LaserOnly, true),
-                _ => (FusionMode::Fused, true),
-            };
-            let cfg = fused_config(trial, mode, rec, start, seed);
-            let mut loc = FusedLocalizer::new(p.grid.clone(), p.field.clone(), motion()?, &s.beacons, models, &ble, cfg)?;
+            let mut loc = fused_localizer(p, method, start, seed, None)?;
             for &e in &p.events {
                 match e {
                     Ev::Rssi(r) => loc.push_rssi(r),
@@ -299,8 +319,7 @@ pub fn run_method(p: &Prepared, method: MethodKey, start: Start, seed: u64, ble_
                     &own
                 }
             };
-            let cfg = fused_config(trial, FusionMode::LaserOnly, false, start, seed);
-            let mut loc = FusedLocalizer::new(p.grid.clone(), p.field.clone(), motion()?, &s.beacons, models, &ble, cfg)?;
+            let mut loc = fused_localizer(p, method, start, seed, None)?;
             let mut sup = Supervisor::new(SupervisorConfig::default())?;
             let mut fixes = ble_run.poses.iter().peekable();
             for &e in &p.events {

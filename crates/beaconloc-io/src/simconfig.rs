@@ -370,9 +370,7 @@ fn apply_radio(radio: &mut RadioConfig, r: RadioSpec) -> Result<(), FieldError> 
         set(&mut sh.sigma_db, s.sigma_db);
         set(&mut sh.decorrelation_m, s.decorrelation_m);
         set(&mut sh.modes, s.modes);
-        if s.building_seed.is_some() {
-            sh.building_seed = s.building_seed;
-        }
+        set(&mut sh.building_seed, s.building_seed.map(Some));
     }
     if let Some(f) = r.fading {
         apply_fading(&mut radio.fading, f)?;

@@ -61,6 +61,19 @@ fn config_overrides_a_preset_field_by_field() {
 }
 
 #[test]
+fn a_building_seed_is_read_and_kept_unless_given() {
+    let p = Path::new("b.yaml");
+    // kidnap-twins sets its own; a config can replace it or leave it.
+    let own = beaconloc::sim::kidnap_twins().unwrap().radio.shadowing.building_seed;
+    assert!(own.is_some());
+    let f = parse_sim_config("preset: kidnap-twins\nradio: {shadowing: {building_seed: 7}}\n", p).unwrap();
+    assert_eq!(f.config.radio.shadowing.building_seed, Some(7));
+    let f = parse_sim_config("preset: kidnap-twins\nradio: {shadowing: {sigma_db: 2}}\n", p).unwrap();
+    assert_eq!(f.config.radio.shadowing.building_seed, own);
+    assert!(parse_sim_config("preset: office\nradio: {shadowing: {building_seed: -1}}\n", p).is_err());
+}
+
+#[test]
 fn a_laser_section_adds_or_removes_the_laser() {
     let p = Path::new("laser.yaml");
     let f = parse_sim_config("preset: thesis-lab\nlaser: {rate_hz: 2, range_max_m: 5.6, sigma_m: 0.02, mount: [0.1, 0, 0]}\n", p).unwrap();

@@ -111,7 +111,6 @@ pub struct FusedConfig {
     pub odometry_calibration: Option<OdometryCalibration>,
 }
 
-
 impl Default for FusedConfig {
     /// Fused; nav2_amcl's defaults with recovery on (alpha_slow 0.001,
     /// alpha_fast 0.1); gate 3.72 held 3 s, cooldown 10 s, a 1 m BLE sigma floor; half the
