@@ -99,7 +99,7 @@ fn locate(args: &[&str], out: &Path) {
     assert!(o.status.success(), "locate: {}", String::from_utf8_lossy(&o.stderr));
 }
 
-fn check_live_view(args: &[&str], particles: Option<usize>) -> Option<serde_json::Value> {
+fn check_live_view(args: &[&str], particles: Option<usize>, client_args: &[&str]) -> Option<serde_json::Value> {
     let py = python()?;
     let dir = tempfile::tempdir().unwrap();
     let poses = dir.path().join("poses.csv");
@@ -111,6 +111,7 @@ fn check_live_view(args: &[&str], particles: Option<usize>) -> Option<serde_json
     if let Some(n) = particles {
         cmd.args(["--particles", &n.to_string()]);
     }
+    cmd.args(client_args);
     let o = cmd.output().unwrap();
     assert!(
         o.status.success(),
@@ -139,7 +140,7 @@ fn check_live_view(args: &[&str], particles: Option<usize>) -> Option<serde_json
 #[test]
 fn view_serves_the_poses_of_locate_to_a_foxglove_client() {
     let args = ["--method", "pf", "--filter", "ab", "--particles", "500"];
-    let Some(s) = check_live_view(&args, Some(500)) else { return };
+    let Some(s) = check_live_view(&args, Some(500), &[]) else { return };
     let per = &s["per_topic"];
     assert!(per["/beaconloc/pose"].as_u64().unwrap() > 100, "{s}");
     assert_eq!(per["/beaconloc/particles"], per["/beaconloc/pose"]);
@@ -147,10 +148,29 @@ fn view_serves_the_poses_of_locate_to_a_foxglove_client() {
     assert!(s["ranges"].as_u64().unwrap() > 0);
 }
 
+/// The radio map the filter runs on goes out as one foxglove.Grid, equal
+/// to radiomap.csv cell for cell (checked by the client), and the poses
+/// are still `locate`'s with the same map.
+#[test]
+fn view_publishes_the_radio_map_the_filter_uses() {
+    if python().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("radiomap.csv");
+    let o = bin().args(["radiomap", "build"]).arg(example()).arg("--out").arg(&map).output().unwrap();
+    assert!(o.status.success(), "radiomap build: {}", String::from_utf8_lossy(&o.stderr));
+    let map_s = map.to_str().unwrap();
+    let args = ["--method", "pf", "--filter", "ab", "--particles", "300", "--radio-map", map_s];
+    let Some(s) = check_live_view(&args, Some(300), &["--radio-map", map_s]) else { return };
+    assert_eq!(s["per_topic"]["/beaconloc/radio_map"], 1, "{s}");
+    assert!(s["radio_map_cells"].as_u64().unwrap() > 100, "{s}");
+}
+
 #[test]
 fn view_serves_trilateration_without_a_cloud() {
     let args = ["--method", "trilat-gn", "--filter", "ma5"];
-    let Some(s) = check_live_view(&args, None) else { return };
+    let Some(s) = check_live_view(&args, None, &[]) else { return };
     assert_eq!(s["per_topic"]["/beaconloc/particles"], 0, "{s}");
     assert!(s["per_topic"]["/beaconloc/pose"].as_u64().unwrap() > 100, "{s}");
 }

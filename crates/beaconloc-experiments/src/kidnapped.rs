@@ -188,6 +188,11 @@ impl<'a> Prepared<'a> {
         self.trial
     }
 
+    /// The path-loss models fitted from the trial's calibration survey.
+    pub fn models(&self) -> &[PathLossModel] {
+        &self.models
+    }
+
     /// Prepares `trial` for [`run_method`]; `radio_map` is the building's
     /// self-surveyed map for the `*-radiomap` methods.
     pub fn new(trial: &'a Trial, radio_map: Option<Arc<RssiMap>>) -> Result<Self> {

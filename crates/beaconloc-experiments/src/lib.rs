@@ -42,6 +42,7 @@ pub mod recovery;
 pub mod report;
 pub mod setup;
 pub mod stats;
+pub mod surveys;
 pub mod track;
 pub mod variability;
 

@@ -109,3 +109,87 @@ pub fn compute(seed: u64, n: u64, map: &Arc<RssiMap>) -> Result<Vec<OdoRow>> {
         Ok(OdoRow { seed: s, driven_m, fused_m: [f0, f1, f2], ble_m: [ble(&good)?, ble(&biased)?], gains })
     })
 }
+
+/// The odometry-error sweep's levels: (wheel radius error, track error),
+/// from perfect to twice the case, and the case reversed.
+pub const SWEEP_LEVELS: [(f64, f64); 5] = [(0.0, 0.0), (0.01, 0.05), (0.03, 0.15), (0.06, 0.30), (-0.03, -0.15)];
+
+/// One level of the sweep, averaged over its drives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepRow {
+    /// The wheel radius error put into the odometry.
+    pub wheel_radius_error: f64,
+    /// The track error put into the odometry.
+    pub track_error: f64,
+    /// Mean error over the drives, m: fused, fused calibrating, BLE PF.
+    pub mean_m: [f64; 3],
+    /// Mean absolute error of the calibrating filter's scales after
+    /// [`READ_AFTER_M`]: radius, track (`None`: no gains on any drive).
+    pub scale_error: Option<(f64, f64)>,
+}
+
+/// The sweep: every level of [`SWEEP_LEVELS`] on the `n` drives of
+/// [`compute`] (the same seeds, so each level sees the same routes and
+/// noise draws and differs only in the systematic error).
+pub fn sweep(seed: u64, n: u64, map: &Arc<RssiMap>) -> Result<Vec<SweepRow>> {
+    let jobs: Vec<(usize, u64)> = (0..SWEEP_LEVELS.len()).flat_map(|l| (0..n).map(move |k| (l, seed + SEED_OFFSET + k))).collect();
+    let runs = crate::par_map(&jobs, |&(l, s)| {
+        let (wr, tr) = SWEEP_LEVELS[l];
+        let trial = normal_drive_with(s, DRIVE_S, OdometryErrors::from_wheel_errors(wr, tr)?)?;
+        let p = Prepared::new(&trial, Some(map.clone()))?;
+        let (_, t_read) = driven(p.trial());
+        let f0 = run_fused(&p, None, s, None)?.0;
+        let (f1, gains) = run_fused(&p, Some(OdometryCalibration::default()), s, t_read)?;
+        let b = mean_error(&run_method(&p, MethodKey::BlePfMap, Start::Known, s, None)?.errors);
+        Ok((l, [f0, f1, b], gains.map(|g| ((g.wheel_radius_error() - wr).abs(), (g.track_error() - tr).abs()))))
+    })?;
+    Ok(SWEEP_LEVELS
+        .iter()
+        .enumerate()
+        .map(|(l, &(wr, tr))| {
+            let mine: Vec<_> = runs.iter().filter(|r| r.0 == l).collect();
+            let k = mine.len().max(1) as f64;
+            let mean_m = [0, 1, 2].map(|i| mine.iter().map(|r| r.1[i]).sum::<f64>() / k);
+            let g: Vec<(f64, f64)> = mine.iter().filter_map(|r| r.2).collect();
+            let scale_error = (!g.is_empty()).then(|| (g.iter().map(|x| x.0).sum::<f64>() / g.len() as f64, g.iter().map(|x| x.1).sum::<f64>() / g.len() as f64));
+            SweepRow { wheel_radius_error: wr, track_error: tr, mean_m, scale_error }
+        })
+        .collect())
+}
+
+/// The sweep's section of report.md, and its CSV `odometry_sweep.csv` in
+/// `dir`; `n` is the drives per level.
+pub fn write_sweep(rows: &[SweepRow], n: u64, seed: u64, md: &mut String, dir: &std::path::Path) -> Result<std::path::PathBuf> {
+    use crate::report::{md_table, num, Csv};
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        md,
+        "\n## Odometry-error sweep\n\nThe same {n} kidnap-twins drive(s) per level (seeds {}..{}), the self-surveyed radio map, the known start, with the wheel radius and track width assumed wrong by the amounts in the first two columns. Mean error in m, and the ratio to the perfect-odometry row; scale errors are the calibrating filter's after {READ_AFTER_M} m, mean absolute.\n",
+        seed + SEED_OFFSET,
+        seed + SEED_OFFSET + n.max(1) - 1
+    );
+    let base = rows.iter().find(|r| r.wheel_radius_error == 0.0 && r.track_error == 0.0).map(|r| r.mean_m);
+    let pct = |v: f64| format!("{:+.0} %", 100.0 * v);
+    let table: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let mut v = vec![pct(r.wheel_radius_error), pct(r.track_error)];
+            for i in 0..3 {
+                let ratio = base.filter(|b| b[i] > 0.0).map_or(String::new(), |b| format!(" ({:.2})", r.mean_m[i] / b[i]));
+                v.push(format!("{:.3}{ratio}", r.mean_m[i]));
+            }
+            v.push(r.scale_error.map_or("-".into(), |(a, b)| format!("{:.1} % / {:.1} %", 100.0 * a, 100.0 * b)));
+            v
+        })
+        .collect();
+    md.push_str(&md_table(&["wheel radius", "track", "fused", "fused, calibrating", "BLE PF", "scale errors found (radius / track)"], &table));
+    let mut csv = Csv::new(&["wheel_radius_error", "track_error", "fused_m", "fused_calibrating_m", "ble_pf_m", "radius_scale_abs_error", "track_scale_abs_error"]);
+    for r in rows {
+        let mut row = vec![num(r.wheel_radius_error), num(r.track_error)];
+        row.extend(r.mean_m.iter().map(|x| num(*x)));
+        row.push(r.scale_error.map_or(String::new(), |x| num(x.0)));
+        row.push(r.scale_error.map_or(String::new(), |x| num(x.1)));
+        csv.row(row);
+    }
+    csv.write(&dir.join("odometry_sweep.csv"))
+}

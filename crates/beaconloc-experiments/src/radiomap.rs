@@ -54,6 +54,12 @@ pub struct RadioMapResults {
     pub sweep: Vec<RunResult>,
     /// The odometry section ([`crate::odometry`]).
     pub odometry: Vec<crate::odometry::OdoRow>,
+    /// The odometry-error sweep ([`crate::odometry::sweep`]).
+    pub odometry_sweep: Vec<crate::odometry::SweepRow>,
+    /// Drives per level of the sweep.
+    pub odometry_sweep_drives: u64,
+    /// Self- vs manual survey ([`crate::surveys`]).
+    pub surveys: Option<crate::surveys::SurveyComparison>,
 }
 
 /// The building the spacing sweep runs on.
@@ -102,18 +108,35 @@ pub fn run_one(preset: &str, cfg: &SimConfig, seed: u64) -> Result<RunResult> {
     })
 }
 
-/// Runs the experiment: seeds `seed..seed + n_seeds` on `presets`, and
-/// the sweep with the first seed.
-pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool, n_drives: u64) -> Result<RadioMapResults> {
+/// How much of the experiment to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sizes<'a> {
+    /// Seeds per preset.
+    pub n_seeds: u64,
+    /// The presets.
+    pub presets: &'a [&'a str],
+    /// Run the spacing sweep.
+    pub spacing_sweep: bool,
+    /// Drives of the odometry section (0: none).
+    pub odometry_drives: u64,
+    /// Drives per level of the odometry-error sweep (0: none).
+    pub odometry_sweep_drives: u64,
+    /// Drives of the self- vs manual-survey section (0: none).
+    pub survey_drives: u64,
+}
+
+/// Runs the experiment: seeds `seed..seed + n_seeds` on the presets, and
+/// the sweeps and kidnap-twins sections with the first seed.
+pub fn compute(seed: u64, z: Sizes) -> Result<RadioMapResults> {
     let mut jobs = Vec::new();
-    for &p in presets {
-        for k in 0..n_seeds {
+    for &p in z.presets {
+        for k in 0..z.n_seeds {
             jobs.push((p.to_string(), sim::preset(p)?, seed + k));
         }
     }
     let presets = crate::par_map(&jobs, |(p, c, s)| run_one(p, c, *s))?;
     let mut sweep_jobs = Vec::new();
-    if sweep {
+    if z.spacing_sweep {
         for h in SPACINGS_M {
             let mut c = sim::preset(SWEEP_PRESET)?;
             c.fingerprint_spacing_m = Some(h);
@@ -121,13 +144,22 @@ pub fn compute(seed: u64, n_seeds: u64, presets: &[&str], sweep: bool, n_drives:
         }
     }
     let sweep = crate::par_map(&sweep_jobs, |(p, c, s)| run_one(p, c, *s))?;
-    let odometry = if n_drives > 0 {
-        let twins = crate::kidnapped::learn_map(&crate::kidnap_trials::normal_drive(crate::kidnapped::SURVEY_SEED, 360.0)?)?.0;
-        crate::odometry::compute(seed, n_drives, &twins)?
-    } else {
-        Vec::new()
-    };
-    Ok(RadioMapResults { presets, sweep, odometry })
+    let mut r = RadioMapResults { presets, sweep, odometry: Vec::new(), odometry_sweep: Vec::new(), odometry_sweep_drives: z.odometry_sweep_drives, surveys: None };
+    if z.odometry_drives + z.odometry_sweep_drives + z.survey_drives == 0 {
+        return Ok(r);
+    }
+    // kidnap-twins' self-surveyed map, as the kidnapped experiment learns it.
+    let (twins, n_points) = crate::kidnapped::learn_map(&crate::kidnap_trials::normal_drive(crate::kidnapped::SURVEY_SEED, 360.0)?)?;
+    if z.odometry_drives > 0 {
+        r.odometry = crate::odometry::compute(seed, z.odometry_drives, &twins)?;
+    }
+    if z.odometry_sweep_drives > 0 {
+        r.odometry_sweep = crate::odometry::sweep(seed, z.odometry_sweep_drives, &twins)?;
+    }
+    if z.survey_drives > 0 {
+        r.surveys = Some(crate::surveys::compute(seed, z.survey_drives, (&twins, n_points))?);
+    }
+    Ok(r)
 }
 
 /// Mean over runs of method `m` (runs without a value left out).
@@ -206,6 +238,13 @@ pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result
             c.row(row);
         }
         files.push(c.write(&dir.join("odometry.csv"))?);
+    }
+    if !r.odometry_sweep.is_empty() {
+        let n = r.odometry_sweep_drives;
+        files.push(crate::odometry::write_sweep(&r.odometry_sweep, n, seed, &mut md, dir)?);
+    }
+    if let Some(c) = &r.surveys {
+        files.push(crate::surveys::write(c, &mut md, &mut headline, dir)?);
     }
     files.extend(plot_errors(r, dir)?);
     let _ = writeln!(md, "\n![mean error per preset and method](errors.png)");
@@ -312,12 +351,13 @@ impl Experiment for RadioMapExperiment {
         self.run_scaled(seed, out_dir, Scale::Full)
     }
     fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
-        // Quick: one seed of the two small buildings, no sweep.
-        let (n, presets, sweep, drives): (u64, &[&str], bool, u64) = match scale {
-            Scale::Full => (5, &PRESETS, true, 10),
-            Scale::Quick => (1, &["thesis-lab", "twin-rooms"], false, 1),
+        // Quick: one seed of the two small buildings, no spacing sweep, one
+        // drive of each kidnap-twins section.
+        let z = match scale {
+            Scale::Full => Sizes { n_seeds: 5, presets: &PRESETS, spacing_sweep: true, odometry_drives: 10, odometry_sweep_drives: 3, survey_drives: 5 },
+            Scale::Quick => Sizes { n_seeds: 1, presets: &["thesis-lab", "twin-rooms"], spacing_sweep: false, odometry_drives: 1, odometry_sweep_drives: 1, survey_drives: 1 },
         };
-        let r = compute(seed, n, presets, sweep, drives)?;
-        write(&r, out_dir, seed, n)
+        let r = compute(seed, z)?;
+        write(&r, out_dir, seed, z.n_seeds)
     }
 }

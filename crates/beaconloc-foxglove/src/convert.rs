@@ -26,11 +26,12 @@
 
 use beaconloc::rssi::filter::FilteredRssi;
 use beaconloc::pf::Particles;
+use beaconloc::radiomap::RssiMap;
 use beaconloc::{Beacon, Cov2, PathLossModel, Point2, PoseEstimate, TruthSample};
 use foxglove::messages::{
-    line_primitive, log, Color, CubePrimitive, FrameTransform, FrameTransforms, KeyValuePair, LinePrimitive, Log,
-    Point3, Pose, PoseInFrame, PosesInFrame, Quaternion, SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive,
-    TextPrimitive, Timestamp, Vector3,
+    line_primitive, log, packed_element_field, Color, CubePrimitive, FrameTransform, FrameTransforms, Grid, KeyValuePair,
+    LinePrimitive, Log, PackedElementField, Point3, Pose, PoseInFrame, PosesInFrame, Quaternion, SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive,
+    TextPrimitive, Timestamp, Vector2, Vector3,
 };
 use serde_json::json;
 
@@ -297,6 +298,72 @@ pub fn map_scene(beacons: &[Beacon], area: (Point2, Point2), t_s: f64) -> Option
     Some(SceneUpdate { deletions: vec![], entities })
 }
 
+/// Largest `/beaconloc/radio_map` message, bytes: a larger map is sent
+/// with every `step`-th cell of each axis (see [`radio_map_grid`]).
+pub const MAX_RADIO_MAP_BYTES: usize = 16 << 20;
+
+/// The radio map as one `foxglove.Grid` in the map frame, for the 3D
+/// panel's "color by" field: `strongest_dbm` (the highest expected RSSI
+/// of any beacon, an overview) and per beacon `<id>/mean_dbm`,
+/// `<id>/sd_db` and `<id>/p_heard`, all float32, row-major from the
+/// grid's corner. A map whose message would pass `max_bytes` keeps every
+/// `step`-th cell along each axis (cells `step` times larger); the step is
+/// returned (the cell size says it too). `None` when the
+/// beacons are not the map's or the time is not finite.
+pub fn radio_map_grid(map: &RssiMap, beacons: &[Beacon], t_s: f64, max_bytes: usize) -> Option<(Grid, usize)> {
+    if beacons.len() != map.n_beacons || map.cells() == 0 {
+        return None;
+    }
+    let ts = timestamp(t_s)?;
+    let n_fields = 1 + 3 * beacons.len();
+    let cell_stride = 4 * n_fields;
+    let mut step = 1;
+    let size = |k: usize| map.width.div_ceil(k).saturating_mul(map.height.div_ceil(k)).saturating_mul(cell_stride);
+    while size(step) > max_bytes && step < map.width.max(map.height) {
+        step += 1;
+    }
+    let (w, h) = (map.width.div_ceil(step), map.height.div_ceil(step));
+    let layers: Vec<_> = (0..beacons.len()).map(|b| map.layer(b)).collect();
+    let mut data = Vec::with_capacity(w * h * cell_stride);
+    for j in 0..h {
+        for i in 0..w {
+            let c = (j * step) * map.width + i * step;
+            let strongest = layers.iter().map(|l| l.0[c]).fold(f32::NEG_INFINITY, f32::max);
+            data.extend_from_slice(&strongest.to_le_bytes());
+            for l in &layers {
+                for v in [l.0[c], l.1[c], l.2[c]] {
+                    data.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+    }
+    let float = packed_element_field::NumericType::Float32 as i32;
+    let mut fields = vec![PackedElementField { name: "strongest_dbm".into(), offset: 0, r#type: float }];
+    for (k, b) in beacons.iter().enumerate() {
+        for (f, name) in ["mean_dbm", "sd_db", "p_heard"].iter().enumerate() {
+            fields.push(PackedElementField { name: format!("{}/{name}", b.id), offset: (4 * (1 + 3 * k + f)) as u32, r#type: float });
+        }
+    }
+    let cell_m = map.resolution_m * step as f64;
+    // The map's origin is the centre of cell (0, 0); the grid's pose is its corner.
+    let corner = (map.origin.x - 0.5 * cell_m, map.origin.y - 0.5 * cell_m);
+    if !finite(&[corner.0, corner.1, cell_m]) {
+        return None;
+    }
+    let grid = Grid {
+        timestamp: Some(ts),
+        frame_id: MAP_FRAME.into(),
+        pose: Some(pose_xy(corner.0, corner.1, 0.0, identity())),
+        column_count: u32::try_from(w).ok()?,
+        cell_size: Some(Vector2 { x: cell_m, y: cell_m }),
+        row_stride: u32::try_from(w * cell_stride).ok()?,
+        cell_stride: u32::try_from(cell_stride).ok()?,
+        fields,
+        data: data.into(),
+    };
+    Some((grid, step))
+}
+
 /// The JSON schema of the `/beaconloc/distances` messages.
 pub fn distances_schema() -> serde_json::Value {
     json!({
@@ -378,6 +445,51 @@ mod tests {
 
     fn est(x: f64, y: f64, theta: Option<f64>, cov: Option<Cov2>) -> PoseEstimate {
         PoseEstimate { t_s: 1.5, x_m: x, y_m: y, theta_rad: theta, method: "pf_ab".into(), covariance: cov }
+    }
+
+    /// A 5 x 3 map of two beacons whose values name their cell and beacon.
+    fn small_map() -> RssiMap {
+        let (w, h) = (5, 3);
+        let mut mean = Vec::new();
+        for b in 0..2 {
+            for c in 0..w * h {
+                mean.push(-(c as f32) - 100.0 * b as f32);
+            }
+        }
+        let sd = vec![4.0; 2 * w * h];
+        let p = (0..2 * w * h).map(|i| 0.5 + 0.01 * i as f32).collect();
+        RssiMap::from_grid(Point2::new(1.0, 2.0), 0.5, w, h, 2, mean, sd, p).unwrap()
+    }
+
+    fn f32_at(g: &Grid, i: usize, j: usize, field: usize) -> f32 {
+        let at = j * g.row_stride as usize + i * g.cell_stride as usize + 4 * field;
+        f32::from_le_bytes(g.data[at..at + 4].try_into().unwrap())
+    }
+
+    #[test]
+    fn the_radio_map_grid_holds_every_cell_and_shrinks_past_the_limit() {
+        let m = small_map();
+        let beacons = [Beacon::new("a", 0.0, 0.0), Beacon::new("b", 3.0, 3.0)];
+        let (g, step) = radio_map_grid(&m, &beacons, 2.0, usize::MAX).unwrap();
+        assert_eq!(step, 1);
+        let names: Vec<&str> = g.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["strongest_dbm", "a/mean_dbm", "a/sd_db", "a/p_heard", "b/mean_dbm", "b/sd_db", "b/p_heard"]);
+        assert_eq!((g.column_count, g.cell_stride, g.row_stride, g.data.len()), (5, 28, 140, 420));
+        let corner = g.pose.as_ref().unwrap().position.as_ref().unwrap();
+        assert_eq!((corner.x, corner.y), (0.75, 1.75));
+        // Cell (3, 2): index 13 of beacon a (-13 dBm) and of beacon b (-113 dBm).
+        assert_eq!(f32_at(&g, 3, 2, 1), -13.0);
+        assert_eq!(f32_at(&g, 3, 2, 4), -113.0);
+        assert_eq!(f32_at(&g, 3, 2, 0), -13.0);
+        assert_eq!(f32_at(&g, 3, 2, 6), m.lookup(1, m.cell_center(3, 2)).2 as f32);
+        // A limit below the full grid keeps every second cell: 3 x 2 cells of 1 m.
+        let (g2, step2) = radio_map_grid(&m, &beacons, 2.0, 420 - 1).unwrap();
+        assert_eq!((step2, g2.column_count, g2.data.len()), (2, 3, 6 * 28));
+        assert_eq!(g2.cell_size.unwrap().x, 1.0);
+        assert_eq!(f32_at(&g2, 1, 1, 1), -12.0);
+        // Beacons that are not the map's, and a time that is not finite.
+        assert!(radio_map_grid(&m, &beacons[..1], 2.0, usize::MAX).is_none());
+        assert!(radio_map_grid(&m, &beacons, f64::NAN, usize::MAX).is_none());
     }
 
     /// R(theta) diag(a, b) R(theta)^T.

@@ -29,6 +29,7 @@
 //! | `/beaconloc/distances` | `beaconloc.Distances` (json, JSON schema) | per beacon in range: filtered RSSI, model distance, position |
 //! | `/tf` | `foxglove.FrameTransforms` (protobuf) | map -> base_link per estimate; map -> `beacon/<id>` at the start |
 //! | `/beaconloc/log` | `foxglove.Log` (protobuf) | replay started / finished |
+//! | `/beaconloc/radio_map` | `foxglove.Grid` (protobuf) | the particle filter's radio map, once at the start when it has one: fields `strongest_dbm` and per beacon `<id>/mean_dbm`, `<id>/sd_db`, `<id>/p_heard` (pick one as the 3D panel's color field) |
 //!
 //! # Example
 //! ```no_run
@@ -70,6 +71,8 @@ pub mod topics {
     pub const TF: &str = "/tf";
     /// Replay status lines (Log).
     pub const LOG: &str = "/beaconloc/log";
+    /// The particle filter's radio map (Grid), when it has one.
+    pub const RADIO_MAP: &str = "/beaconloc/radio_map";
 }
 
 /// What can go wrong in the live view.

@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use beaconloc::pipeline::{LocateConfig, LocateStats, Method};
 use beaconloc::pipeline::online::{beacon_bounds, OnlineLocator};
 use beaconloc::{PathLossModel, PoseEstimate, Scenario};
-use foxglove::messages::{log, FrameTransforms, Log, PoseInFrame, PosesInFrame, SceneUpdate};
+use foxglove::messages::{log, FrameTransforms, Grid, Log, PoseInFrame, PosesInFrame, SceneUpdate};
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
 use foxglove::{Channel, Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
 
@@ -96,6 +96,7 @@ struct Channels {
     distances: Arc<RawChannel>,
     tf: Channel<FrameTransforms>,
     log: Channel<Log>,
+    radio_map: Channel<Grid>,
 }
 
 /// The static messages, re-sent to each new subscriber.
@@ -103,6 +104,7 @@ struct Channels {
 struct Latched {
     map: Option<SceneUpdate>,
     beacon_tf: Option<FrameTransforms>,
+    radio_map: Option<Grid>,
 }
 
 /// When the last subscription came, for the start of the replay.
@@ -153,6 +155,10 @@ impl ServerListener for Listener {
             } else if channel.id() == sh.ch.tf.id() {
                 if let Some(t) = &l.beacon_tf {
                     sh.ch.tf.log_with_meta_to_sink(t, meta, client.sink_id());
+                }
+            } else if channel.id() == sh.ch.radio_map.id() {
+                if let Some(g) = &l.radio_map {
+                    sh.ch.radio_map.log_with_meta_to_sink(g, meta, client.sink_id());
                 }
             }
         }
@@ -297,6 +303,7 @@ impl LiveView {
             distances,
             tf: ctx.channel_builder(topics::TF).build(),
             log: ctx.channel_builder(topics::LOG).build(),
+            radio_map: ctx.channel_builder(topics::RADIO_MAP).build(),
         };
         let shared = Arc::new(Shared { ch, latched: Mutex::default(), gate: Gate::default(), now_ns: AtomicU64::new(0) });
         let server = start_server(&ctx, opts, [Capability::Time], Some(Arc::new(Listener(shared.clone()))))?;
@@ -355,12 +362,13 @@ impl LiveView {
         }
     }
 
-    /// Publishes the map and the beacons' frames (to every subscriber) and
-    /// keeps them for later subscribers.
+    /// Publishes the map, the beacons' frames and the particle filter's
+    /// radio map (to every subscriber) and keeps them for later subscribers.
     fn publish_static(&self, s: &Scenario, cfg: &LocateConfig, t_s: f64, report: &mut ReplayReport) {
         let area = beacon_bounds(&s.beacons, cfg.pf.margin_m);
         let map = convert::map_scene(&s.beacons, area, t_s);
         let tf = convert::beacon_transforms(&s.beacons, t_s);
+        let radio_map = cfg.pf.radio_map.as_ref().and_then(|m| convert::radio_map_grid(m, &s.beacons, t_s, convert::MAX_RADIO_MAP_BYTES)).map(|g| g.0);
         let ch = &self.shared.ch;
         if let Some(ns) = convert::nanos(t_s) {
             if let Some(m) = &map {
@@ -369,8 +377,11 @@ impl LiveView {
             if let Some(t) = &tf {
                 log_counted(&ch.tf, t, ns, report);
             }
+            if let Some(g) = &radio_map {
+                log_counted(&ch.radio_map, g, ns, report);
+            }
         }
-        *lock(&self.shared.latched) = Latched { map, beacon_tf: tf };
+        *lock(&self.shared.latched) = Latched { map, beacon_tf: tf, radio_map };
     }
 
     /// Publishes a batch of estimates the localizer just produced, at

@@ -40,6 +40,7 @@ EXPECTED = {
     "/beaconloc/distances": ("json", "beaconloc.Distances"),
     "/tf": ("protobuf", "foxglove.FrameTransforms"),
     "/beaconloc/log": ("protobuf", "foxglove.Log"),
+    "/beaconloc/radio_map": ("protobuf", "foxglove.Grid"),
 }
 
 
@@ -148,12 +149,50 @@ async def collect(url, timeout_s):
         return info, channels, frames, (t_last - t_first) if t_first is not None else 0.0
 
 
+def check_radio_map(grids, beacons, rows):
+    """One foxglove.Grid equal to radiomap.csv cell for cell (f32 against the printed value)."""
+    check(len(grids) == 1, f"{len(grids)} radio map messages")
+    g = grids[0][1]
+    check(g.frame_id == "map", f"radio map frame {g.frame_id}")
+    names = [f.name for f in g.fields]
+    want = ["strongest_dbm"] + [f"{b['id']}/{k}" for b in beacons for k in ("mean_dbm", "sd_db", "p_heard")]
+    check(names == want, f"radio map fields {names}")
+    check(all(f.type == 7 for f in g.fields), "radio map fields are not FLOAT32")
+    check([f.offset for f in g.fields] == [4 * i for i in range(len(want))], "radio map field offsets")
+    check(g.cell_stride == 4 * len(want) and g.row_stride == g.cell_stride * g.column_count, "radio map strides")
+    n_rows = len(g.data) // g.row_stride
+    check(len(g.data) == n_rows * g.row_stride, "radio map data is not whole rows")
+    cell = g.cell_size.x
+    check(cell == g.cell_size.y and cell > 0, f"radio map cell {g.cell_size}")
+    ox, oy = g.pose.position.x + cell / 2, g.pose.position.y + cell / 2
+    per_beacon = {}
+    for r in rows:
+        per_beacon.setdefault(r["beacon"], []).append(r)
+    check(set(per_beacon) == {b["id"] for b in beacons}, "radio map beacons differ from beacons.csv")
+    check(all(len(v) == n_rows * g.column_count for v in per_beacon.values()), "radio map cell count differs from radiomap.csv")
+    strongest = {}
+    for k, b in enumerate(beacons):
+        for r in per_beacon[b["id"]]:
+            i, j = round((float(r["x"]) - ox) / cell), round((float(r["y"]) - oy) / cell)
+            check(0 <= i < g.column_count and 0 <= j < n_rows, f"cell ({r['x']}, {r['y']}) off the grid")
+            at = j * g.row_stride + i * g.cell_stride
+            vals = struct.unpack_from("<" + "f" * len(want), g.data, at)
+            for f, key in enumerate(("mean_dbm", "sd_db", "p_heard")):
+                got, exp = vals[1 + 3 * k + f], float(r[key])
+                check(abs(got - exp) <= 1e-4 * max(1.0, abs(exp)), f"beacon {b['id']} {key} at ({r['x']}, {r['y']}): {got} vs {exp}")
+            strongest[(i, j)] = max(strongest.get((i, j), -math.inf), float(r["mean_dbm"]))
+    for (i, j), v in strongest.items():
+        got = struct.unpack_from("<f", g.data, j * g.row_stride + i * g.cell_stride)[0]
+        check(abs(got - v) <= 1e-4 * max(1.0, abs(v)), f"strongest_dbm at cell ({i}, {j}): {got} vs {v}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--url", required=True)
     ap.add_argument("--scenario", required=True, help="scenario folder (beacons.csv, truth.csv)")
     ap.add_argument("--poses", required=True, help="poses.csv from beaconloc locate, same method and filter")
     ap.add_argument("--particles", type=int, help="expected particle count (particle filter)")
+    ap.add_argument("--radio-map", help="radiomap.csv the particle filter uses (else: no radio map may be published)")
     ap.add_argument("--timeout", type=float, default=120.0)
     a = ap.parse_args()
 
@@ -198,6 +237,13 @@ def main():
         check((p.x, p.y, p.z) == (float(b["x"]), float(b["y"]), z), f"beacon {b['id']} at {p} in the map")
         check(e.texts[0].text == b["id"], f"beacon {b['id']} labelled {e.texts[0].text}")
     check(len(ents) == len(beacons) + 1, f"map has {len(ents)} entities for {len(beacons)} beacons")
+
+    # The radio map: one Grid, every cell of radiomap.csv where the file puts it.
+    grids = msgs["/beaconloc/radio_map"]
+    if a.radio_map is None:
+        check(not grids, "a radio map without --radio-map")
+    else:
+        check_radio_map(grids, beacons, read_csv(a.radio_map))
 
     # Poses: the rows beaconloc locate wrote, one for one.
     rows = read_csv(a.poses)
@@ -304,6 +350,7 @@ def main():
         "per_topic": {t: len(v) for t, v in msgs.items()},
         "ellipses": n_ellipses,
         "ranges": n_ranges,
+        "radio_map_cells": (len(grids[0][1].data) // grids[0][1].cell_stride) if grids else 0,
     }))
 
 

@@ -44,6 +44,14 @@ pub struct ViewArgs {
     /// --speed max a client slower than the replay needs room for all of it.
     #[arg(long, default_value_t = 1024)]
     pub backlog: usize,
+    /// The particle filter's measurement model, as `locate --radio-map`:
+    /// `auto` uses SCENARIO/radiomap.csv when there is one, else fits a
+    /// radio map on fingerprints.csv and keeps it if it predicts held-out
+    /// survey readings better than path loss (stderr says which); `off`:
+    /// path loss; a file: that radio map. The map in use is published on
+    /// /beaconloc/radio_map.
+    #[arg(long, value_name = "auto|off|FILE", default_value = "auto")]
+    pub radio_map: String,
     #[command(flatten)]
     pub tuning: Tuning,
 }
@@ -59,7 +67,7 @@ pub fn run(a: ViewArgs) -> Result<()> {
         let names: Vec<String> = a.filter.0.iter().map(|f| f.to_string()).collect();
         return Err(usage(format!("--filter `{}`: view runs one filter", names.join(","))));
     }
-    let cfg = configs.remove(0);
+    let mut cfg = configs.remove(0);
     let speed: Speed = a.speed.parse().map_err(|e: beaconloc_foxglove::Error| usage(format!("--speed: {e}")))?;
     let addr: SocketAddr =
         a.addr.parse().map_err(|e| usage(format!("--addr `{}`: {e} (expected IP:PORT, e.g. 127.0.0.1:8765)", a.addr)))?;
@@ -72,6 +80,9 @@ pub fn run(a: ViewArgs) -> Result<()> {
         anyhow::bail!("{}: fingerprinting needs fingerprints.csv", a.scenario.display());
     }
     let models = common::models_for(&s, choice);
+    if method == Method::ParticleFilter {
+        cfg.pf.radio_map = common::radio_map_for(&a.scenario, &a.radio_map, &s, &models, &cfg)?;
+    }
     // The SDK binds "host:port", so an IPv6 host goes in brackets.
     let host = if addr.is_ipv6() { format!("[{}]", addr.ip()) } else { addr.ip().to_string() };
     let opts = ServeOptions { host: host.clone(), port: addr.port(), backlog: a.backlog };
