@@ -234,7 +234,8 @@ pub struct PfSettings {
     pub core: PfConfig,
     /// Motion model when there is odometry.
     pub motion: MotionChoice,
-    /// Random walk when there is no odometry: m per sqrt(s).
+    /// Random walk when there is no odometry: m per sqrt(s)
+    /// (default [`RANDOM_WALK_SIGMA_M`]).
     pub random_walk_sigma_m: f64,
     /// Measurement model.
     pub likelihood: LikelihoodChoice,
@@ -276,6 +277,15 @@ pub struct PfSettings {
 
 /// Weight of the RSSI likelihoods' uniform outlier term `locate` uses.
 pub const OUTLIER_WEIGHT: f64 = 0.05;
+
+/// The default random walk without odometry, m per sqrt(s). Chosen on the
+/// simulator: the four presets with a survey, their odometry removed,
+/// driven at 0.3, 0.6, 1.0 and 1.4 m/s (robots to walking people), seeds
+/// 1-3, the default filter with `auto`'s model. Of 0.3, 0.5, 0.7, 0.8, 1.0,
+/// 1.2 and 1.5, 1.0 had the lowest mean error (0.81 m) and the lowest mean
+/// ratio to each run's best (1.06). The earlier 0.3 was 1.32 times the best
+/// on average, worst at walking speed, where the cloud cannot keep up.
+pub const RANDOM_WALK_SIGMA_M: f64 = 1.0;
 
 /// The radio-map likelihood's evidence budget `locate` uses, in beacons
 /// per second: chosen on the simulator's presets (`beaconloc experiment
@@ -334,7 +344,7 @@ impl Default for LocateConfig {
             pf: PfSettings {
                 core: PfConfig { n_particles: 2000, jitter_xy_m: 0.02, jitter_theta_rad: 0.01, ..PfConfig::default() },
                 motion: MotionChoice::new(MotionKind::Thesis, None),
-                random_walk_sigma_m: 0.3,
+                random_walk_sigma_m: RANDOM_WALK_SIGMA_M,
                 likelihood: LikelihoodChoice::Rssi { sigma_db: 4.0, outlier_weight: OUTLIER_WEIGHT },
                 gate: UpdateGate { min_trans_m: 0.2, min_rot_rad: 0.5, max_interval_s: 1.0 },
                 margin_m: 1.0,
