@@ -114,6 +114,11 @@ pub fn compute(seed: u64, n: u64, map: &Arc<RssiMap>) -> Result<Vec<OdoRow>> {
 /// from perfect to twice the case, and the case reversed.
 pub const SWEEP_LEVELS: [(f64, f64); 5] = [(0.0, 0.0), (0.01, 0.05), (0.03, 0.15), (0.06, 0.30), (-0.03, -0.15)];
 
+/// The `--quick` sweep: twice the case only (the quick odometry
+/// section already runs perfect odometry and the case on the same
+/// drive; without the perfect level the ratios are left blank).
+pub const QUICK_SWEEP_LEVELS: [(f64, f64); 1] = [(0.06, 0.30)];
+
 /// One level of the sweep, averaged over its drives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepRow {
@@ -128,13 +133,13 @@ pub struct SweepRow {
     pub scale_error: Option<(f64, f64)>,
 }
 
-/// The sweep: every level of [`SWEEP_LEVELS`] on the `n` drives of
-/// [`compute`] (the same seeds, so each level sees the same routes and
-/// noise draws and differs only in the systematic error).
-pub fn sweep(seed: u64, n: u64, map: &Arc<RssiMap>) -> Result<Vec<SweepRow>> {
-    let jobs: Vec<(usize, u64)> = (0..SWEEP_LEVELS.len()).flat_map(|l| (0..n).map(move |k| (l, seed + SEED_OFFSET + k))).collect();
+/// The sweep: every level of `levels` (e.g. [`SWEEP_LEVELS`]) on the `n`
+/// drives of [`compute`] (the same seeds, so each level sees the same
+/// routes and noise draws and differs only in the systematic error).
+pub fn sweep(seed: u64, n: u64, map: &Arc<RssiMap>, levels: &[(f64, f64)]) -> Result<Vec<SweepRow>> {
+    let jobs: Vec<(usize, u64)> = (0..levels.len()).flat_map(|l| (0..n).map(move |k| (l, seed + SEED_OFFSET + k))).collect();
     let runs = crate::par_map(&jobs, |&(l, s)| {
-        let (wr, tr) = SWEEP_LEVELS[l];
+        let (wr, tr) = levels[l];
         let trial = normal_drive_with(s, DRIVE_S, OdometryErrors::from_wheel_errors(wr, tr)?)?;
         let p = Prepared::new(&trial, Some(map.clone()))?;
         let (_, t_read) = driven(p.trial());
@@ -143,7 +148,7 @@ pub fn sweep(seed: u64, n: u64, map: &Arc<RssiMap>) -> Result<Vec<SweepRow>> {
         let b = mean_error(&run_method(&p, MethodKey::BlePfMap, Start::Known, s, None)?.errors);
         Ok((l, [f0, f1, b], gains.map(|g| ((g.wheel_radius_error() - wr).abs(), (g.track_error() - tr).abs()))))
     })?;
-    Ok(SWEEP_LEVELS
+    Ok(levels
         .iter()
         .enumerate()
         .map(|(l, &(wr, tr))| {

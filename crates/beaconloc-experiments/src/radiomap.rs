@@ -121,6 +121,8 @@ pub struct Sizes<'a> {
     pub odometry_drives: u64,
     /// Drives per level of the odometry-error sweep (0: none).
     pub odometry_sweep_drives: u64,
+    /// The sweep's levels: (wheel radius error, track error).
+    pub odometry_sweep_levels: &'a [(f64, f64)],
     /// Drives of the self- vs manual-survey section (0: none).
     pub survey_drives: u64,
 }
@@ -154,7 +156,7 @@ pub fn compute(seed: u64, z: Sizes) -> Result<RadioMapResults> {
         r.odometry = crate::odometry::compute(seed, z.odometry_drives, &twins)?;
     }
     if z.odometry_sweep_drives > 0 {
-        r.odometry_sweep = crate::odometry::sweep(seed, z.odometry_sweep_drives, &twins)?;
+        r.odometry_sweep = crate::odometry::sweep(seed, z.odometry_sweep_drives, &twins, z.odometry_sweep_levels)?;
     }
     if z.survey_drives > 0 {
         r.surveys = Some(crate::surveys::compute(seed, z.survey_drives, (&twins, n_points))?);
@@ -352,10 +354,26 @@ impl Experiment for RadioMapExperiment {
     }
     fn run_scaled(&self, seed: u64, out_dir: &Path, scale: Scale) -> Result<Outcome> {
         // Quick: one seed of the two small buildings, no spacing sweep, one
-        // drive of each kidnap-twins section.
+        // drive of each kidnap-twins section, one level of the odometry sweep.
         let z = match scale {
-            Scale::Full => Sizes { n_seeds: 5, presets: &PRESETS, spacing_sweep: true, odometry_drives: 10, odometry_sweep_drives: 3, survey_drives: 5 },
-            Scale::Quick => Sizes { n_seeds: 1, presets: &["thesis-lab", "twin-rooms"], spacing_sweep: false, odometry_drives: 1, odometry_sweep_drives: 1, survey_drives: 1 },
+            Scale::Full => Sizes {
+                n_seeds: 5,
+                presets: &PRESETS,
+                spacing_sweep: true,
+                odometry_drives: 10,
+                odometry_sweep_drives: 3,
+                odometry_sweep_levels: &crate::odometry::SWEEP_LEVELS,
+                survey_drives: 5,
+            },
+            Scale::Quick => Sizes {
+                n_seeds: 1,
+                presets: &["thesis-lab", "twin-rooms"],
+                spacing_sweep: false,
+                odometry_drives: 1,
+                odometry_sweep_drives: 1,
+                odometry_sweep_levels: &crate::odometry::QUICK_SWEEP_LEVELS,
+                survey_drives: 1,
+            },
         };
         let r = compute(seed, z)?;
         write(&r, out_dir, seed, z.n_seeds)
