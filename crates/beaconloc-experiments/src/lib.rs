@@ -38,6 +38,7 @@ pub mod odometry;
 pub mod plot;
 pub mod public_recordings;
 pub mod radiomap;
+pub mod random_walk;
 pub mod recovery;
 pub mod report;
 pub mod setup;

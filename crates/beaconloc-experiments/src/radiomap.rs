@@ -22,6 +22,7 @@ use beaconloc::{FilterSpec, PathLossModel, Scenario};
 
 use crate::plot::{self, colors, Chart, Figure, Legend, Series, Style};
 use crate::report::{self, md_table, num, Csv};
+use crate::random_walk::{WalkSizes, SPEEDS, WALKS};
 use crate::{setup, Experiment, Outcome, Result, Scale};
 
 /// The methods compared, in report order.
@@ -60,6 +61,8 @@ pub struct RadioMapResults {
     pub odometry_sweep_drives: u64,
     /// Self- vs manual survey ([`crate::surveys`]).
     pub surveys: Option<crate::surveys::SurveyComparison>,
+    /// The random-walk sweep and its sigmas ([`crate::random_walk`]).
+    pub random_walk: (Vec<crate::random_walk::WalkRun>, Vec<f64>),
 }
 
 /// The building the spacing sweep runs on.
@@ -68,7 +71,7 @@ pub const SWEEP_PRESET: &str = "office";
 pub const SPACINGS_M: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
 
 /// The scenario's per-beacon path-loss models as `locate` resolves them.
-fn models_of(s: &Scenario) -> Vec<PathLossModel> {
+pub(crate) fn models_of(s: &Scenario) -> Vec<PathLossModel> {
     resolve_models(s, PathLossModel::DEFAULT, Calibrate::PerBeacon).into_iter().map(|(m, _)| m).collect()
 }
 
@@ -125,6 +128,8 @@ pub struct Sizes<'a> {
     pub odometry_sweep_levels: &'a [(f64, f64)],
     /// Drives of the self- vs manual-survey section (0: none).
     pub survey_drives: u64,
+    /// The random-walk sweep ([`crate::random_walk`]; `None`: none).
+    pub random_walk: Option<crate::random_walk::WalkSizes<'a>>,
 }
 
 /// Runs the experiment: seeds `seed..seed + n_seeds` on the presets, and
@@ -146,7 +151,10 @@ pub fn compute(seed: u64, z: Sizes) -> Result<RadioMapResults> {
         }
     }
     let sweep = crate::par_map(&sweep_jobs, |(p, c, s)| run_one(p, c, *s))?;
-    let mut r = RadioMapResults { presets, sweep, odometry: Vec::new(), odometry_sweep: Vec::new(), odometry_sweep_drives: z.odometry_sweep_drives, surveys: None };
+    let mut r = RadioMapResults { presets, sweep, odometry: Vec::new(), odometry_sweep: Vec::new(), odometry_sweep_drives: z.odometry_sweep_drives, surveys: None, random_walk: (Vec::new(), Vec::new()) };
+    if let Some(w) = z.random_walk {
+        r.random_walk = (crate::random_walk::compute(seed, w)?, w.walks.to_vec());
+    }
     if z.odometry_drives + z.odometry_sweep_drives + z.survey_drives == 0 {
         return Ok(r);
     }
@@ -247,6 +255,9 @@ pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result
     }
     if let Some(c) = &r.surveys {
         files.push(crate::surveys::write(c, &mut md, &mut headline, dir)?);
+    }
+    if !r.random_walk.0.is_empty() {
+        files.push(crate::random_walk::write(&r.random_walk.0, &r.random_walk.1, &mut md, dir)?);
     }
     files.extend(plot_errors(r, dir)?);
     let _ = writeln!(md, "\n![mean error per preset and method](errors.png)");
@@ -364,6 +375,7 @@ impl Experiment for RadioMapExperiment {
                 odometry_sweep_drives: 3,
                 odometry_sweep_levels: &crate::odometry::SWEEP_LEVELS,
                 survey_drives: 5,
+                random_walk: Some(WalkSizes { presets: &PRESETS, speeds: &SPEEDS, walks: &WALKS, n_seeds: 3 }),
             },
             Scale::Quick => Sizes {
                 n_seeds: 1,
@@ -373,6 +385,7 @@ impl Experiment for RadioMapExperiment {
                 odometry_sweep_drives: 1,
                 odometry_sweep_levels: &crate::odometry::QUICK_SWEEP_LEVELS,
                 survey_drives: 1,
+                random_walk: Some(WalkSizes { presets: &["thesis-lab"], speeds: &[1.0], walks: &[0.3, 1.0], n_seeds: 1 }),
             },
         };
         let r = compute(seed, z)?;

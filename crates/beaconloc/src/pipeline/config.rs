@@ -285,6 +285,8 @@ pub const OUTLIER_WEIGHT: f64 = 0.05;
 /// 1.2 and 1.5, 1.0 had the lowest mean error (0.81 m) and the lowest mean
 /// ratio to each run's best (1.06). The earlier 0.3 was 1.32 times the best
 /// on average, worst at walking speed, where the cloud cannot keep up.
+/// `beaconloc experiment radiomap` re-runs the sweep (its random-walk
+/// section and `random_walk.csv`).
 pub const RANDOM_WALK_SIGMA_M: f64 = 1.0;
 
 /// The radio-map likelihood's evidence budget `locate` uses, in beacons

@@ -14,7 +14,7 @@ pub mod online;
 pub mod radio;
 
 pub use ble_model::BleModel;
-pub use config::{label, Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings, OUTLIER_WEIGHT, RADIO_MAP_BUDGET, RANGE_SIGMA_M};
+pub use config::{label, Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, LocateStats, Method, MotionChoice, MotionKind, PfSettings, OUTLIER_WEIGHT, RADIO_MAP_BUDGET, RANDOM_WALK_SIGMA_M, RANGE_SIGMA_M};
 pub use models::{resolve_models, ModelSource};
 pub use offline::{locate, LocateObserver};
 pub use online::OnlineLocator;
