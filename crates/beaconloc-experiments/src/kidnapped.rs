@@ -188,6 +188,19 @@ impl<'a> Prepared<'a> {
         self.trial
     }
 
+    /// The same preparation with another radio map (nothing recomputed).
+    pub fn with_radio_map(&self, radio_map: Option<Arc<RssiMap>>) -> Prepared<'a> {
+        Prepared {
+            trial: self.trial,
+            events: self.events.clone(),
+            models: self.models.clone(),
+            grid: self.grid.clone(),
+            field: self.field.clone(),
+            walls: self.walls.clone(),
+            radio_map,
+        }
+    }
+
     /// The path-loss models fitted from the trial's calibration survey.
     pub fn models(&self) -> &[PathLossModel] {
         &self.models

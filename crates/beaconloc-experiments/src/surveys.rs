@@ -77,20 +77,20 @@ fn mean(errors: &[(f64, f64)]) -> f64 {
 /// The section's numbers: `n` drives from `seed`; `learned` is the
 /// self-surveyed map and how many survey points it came from.
 pub fn compute(seed: u64, n: u64, learned: (&Arc<RssiMap>, usize)) -> Result<SurveyComparison> {
+    let seeds: Vec<u64> = (0..n).map(|k| seed + SEED_OFFSET + k).collect();
+    let trials = crate::par_map(&seeds, |&s| normal_drive(s, DRIVE_S))?;
+    let first = trials.first().ok_or_else(|| crate::Error::NotEnoughData("no drive for the survey comparison".into()))?;
     // The manual survey is the same in every drive of the building (one
     // shadowing field, the preset's grid); fit it once, on the first.
-    let first = normal_drive(seed + SEED_OFFSET, DRIVE_S)?;
-    let p0 = Prepared::new(&first, None)?;
     let s0 = &first.scenario;
     let (points, _) = survey::from_fingerprints(&s0.fingerprints, s0.beacons.len());
-    let manual = Arc::new(RssiMap::fit(&s0.beacons, p0.models(), &points, &MapConfig::default())?);
+    let manual = Arc::new(RssiMap::fit(&s0.beacons, Prepared::new(first, None)?.models(), &points, &MapConfig::default())?);
     let n_manual = points.len();
-    let seeds: Vec<u64> = (0..n).map(|k| seed + SEED_OFFSET + k).collect();
-    let rows = crate::par_map(&seeds, |&s| {
-        let trial = normal_drive(s, DRIVE_S)?;
-        let walls = Prepared::new(&trial, None)?;
-        let by_manual = Prepared::new(&trial, Some(manual.clone()))?;
-        let by_self = Prepared::new(&trial, Some(learned.0.clone()))?;
+    let rows = crate::par_map(&trials, |trial| {
+        let s = trial.seed;
+        let walls = Prepared::new(trial, None)?;
+        let by_manual = walls.with_radio_map(Some(manual.clone()));
+        let by_self = walls.with_radio_map(Some(learned.0.clone()));
         let track = |p: &Prepared, m: MethodKey| -> Result<f64> { Ok(mean(&run_method(p, m, Start::Known, s, None)?.errors)) };
         let global = |p: &Prepared| -> Result<Option<f64>> {
             let run = run_method(p, MethodKey::BlePfMap, Start::Unknown, s, None)?;
