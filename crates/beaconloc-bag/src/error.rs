@@ -56,6 +56,18 @@ pub enum BagError {
         #[source]
         source: mcap::McapError,
     },
+    /// An MCAP file is corrupt (a CRC mismatch, a length beyond the file
+    /// or the record limit...), found by the reader at `offset`.
+    #[error("{path}: MCAP, at or before byte {offset}: {source} (a corrupt bag; a CRC error can be overridden with --no-crc)")]
+    McapAt {
+        /// The file.
+        path: PathBuf,
+        /// How far the reader had read, bytes.
+        offset: usize,
+        /// The cause.
+        #[source]
+        source: mcap::McapError,
+    },
     /// A rosbag2 sqlite3 database could not be read.
     #[error("{path}: sqlite3: {source}")]
     Sqlite {

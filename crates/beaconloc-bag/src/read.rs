@@ -107,6 +107,11 @@ impl Bag {
     /// Reads a bag, detecting the format: a folder is rosbag2; a file is
     /// told by its magic bytes (`\x89MCAP`, `#ROSBAG V2.0`, `SQLite format 3`).
     pub fn open(path: &Path) -> Result<Bag> {
+        Bag::open_with(path, ReadOptions::default())
+    }
+
+    /// [`Bag::open`] with `opts` (whether to check MCAP CRCs).
+    pub fn open_with(path: &Path, opts: ReadOptions) -> Result<Bag> {
         let mut bag = Bag {
             path: path.to_path_buf(),
             format: BagFormat::Mcap,
@@ -118,7 +123,7 @@ impl Bag {
             bag.format = BagFormat::Rosbag2;
             for file in rosbag2_files(path)? {
                 if file.extension().is_some_and(|e| e == "mcap") {
-                    read_mcap(&file, &mut bag)?;
+                    read_mcap(&file, &mut bag, opts)?;
                 } else {
                     read_sqlite(&file, &mut bag)?;
                 }
@@ -126,7 +131,7 @@ impl Bag {
         } else {
             let head = read_head(path)?;
             if head.starts_with(b"\x89MCAP") {
-                read_mcap(path, &mut bag)?;
+                read_mcap(path, &mut bag, opts)?;
             } else if head.starts_with(b"#ROSBAG V2.0") {
                 bag.format = BagFormat::Ros1;
                 read_ros1(path, &mut bag)?;
@@ -249,31 +254,88 @@ fn rosbag2_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn read_mcap(path: &Path, bag: &mut Bag) -> Result<()> {
-    let buf = std::fs::read(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
-    let mcap_err = |source| BagError::Mcap { path: path.to_path_buf(), source };
-    for m in mcap::MessageStream::new(&buf).map_err(mcap_err)? {
-        let m = m.map_err(mcap_err)?;
-        let encoding = match m.channel.message_encoding.as_str() {
-            "cdr" => Encoding::Cdr,
-            "ros1" => Encoding::Ros1,
-            _ => {
-                *bag.skipped_encoding.entry(m.channel.topic.clone()).or_default() += 1;
-                continue;
-            }
-        };
-        let type_name = m.channel.schema.as_ref().map(|s| normalize_type_name(&s.name)).unwrap_or_default();
-        bag.messages.push(BagMessage {
-            topic: m.channel.topic.clone(),
-            type_name,
-            encoding,
-            log_time_ns: m.log_time,
-            data: m.data.into_owned(),
-        });
+/// The largest MCAP record (or chunk, compressed or not) read, bytes. A
+/// writer's chunks are a few MiB; a length field with a flipped bit is
+/// exabytes, and must be an error, not an allocation.
+pub const MAX_MCAP_RECORD_BYTES: usize = 1 << 30;
+
+/// How much to trust a bag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Check MCAP CRCs (chunks before their records are used, the data
+    /// section and the summary section), where the writer stored them
+    /// (a stored 0 means none). Off only to salvage a bag known bad.
+    pub check_crc: bool,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions { check_crc: true }
     }
-    for rec in mcap::read::LinearReader::new(&buf).map_err(mcap_err)? {
-        if let mcap::records::Record::Attachment { header, data, .. } = rec.map_err(mcap_err)? {
-            bag.attachments.push((header.name, data.into_owned()));
+}
+
+/// Reads an MCAP file through the mcap crate's sans-io reader, which bounds
+/// every length (by [`MAX_MCAP_RECORD_BYTES`]) before it allocates and checks
+/// the CRCs; an error names the byte offset the reader had reached.
+fn read_mcap(path: &Path, bag: &mut Bag, opts: ReadOptions) -> Result<()> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let buf = std::fs::read(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
+    let limit = MAX_MCAP_RECORD_BYTES.min(buf.len().saturating_mul(64).max(1 << 20));
+    let options = LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(opts.check_crc)
+        .with_validate_chunk_crcs(opts.check_crc)
+        .with_validate_data_section_crc(opts.check_crc)
+        .with_validate_summary_section_crc(opts.check_crc)
+        .with_record_length_limit(limit);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut fed = 0usize;
+    let at = |offset: usize, source| BagError::McapAt { path: path.to_path_buf(), offset, source };
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, (String, String, u16)> = BTreeMap::new();
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| at(fed, e))? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(buf.len() - fed);
+                reader.insert(n).copy_from_slice(&buf[fed..fed + n]);
+                reader.notify_read(n);
+                fed += n;
+            }
+            LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data).map_err(|e| at(fed, e))? {
+                mcap::records::Record::Schema { header, .. } => {
+                    schemas.insert(header.id, normalize_type_name(&header.name));
+                }
+                mcap::records::Record::Channel(c) => {
+                    channels.insert(c.id, (c.topic, c.message_encoding, c.schema_id));
+                }
+                mcap::records::Record::Message { header, data } => {
+                    let Some((topic, encoding, schema_id)) = channels.get(&header.channel_id) else {
+                        return Err(BagError::Format {
+                            path: path.to_path_buf(),
+                            reason: format!("a message at or before byte {fed} names channel {}, never defined", header.channel_id),
+                        });
+                    };
+                    let encoding = match encoding.as_str() {
+                        "cdr" => Encoding::Cdr,
+                        "ros1" => Encoding::Ros1,
+                        _ => {
+                            *bag.skipped_encoding.entry(topic.clone()).or_default() += 1;
+                            continue;
+                        }
+                    };
+                    let type_name = schemas.get(schema_id).cloned().unwrap_or_default();
+                    bag.messages.push(BagMessage {
+                        topic: topic.clone(),
+                        type_name,
+                        encoding,
+                        log_time_ns: header.log_time,
+                        data: data.into_owned(),
+                    });
+                }
+                mcap::records::Record::Attachment { header, data, .. } => {
+                    bag.attachments.push((header.name, data.into_owned()));
+                }
+                _ => {}
+            },
         }
     }
     Ok(())

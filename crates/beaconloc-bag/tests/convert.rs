@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use beaconloc_bag::convert::{scenario_from_bag, write_scenario_mcap, Topics};
+use beaconloc_bag::read::ReadOptions;
 use beaconloc_bag::read::Bag;
 use beaconloc_bag::BagError;
 
@@ -94,4 +95,40 @@ fn garbage_files_are_errors_naming_the_file() {
 #[test]
 fn a_scenario_folder_is_not_a_bag() {
     assert!(!beaconloc_bag::read::is_bag(&example()));
+}
+
+#[test]
+fn a_flipped_bit_anywhere_in_an_mcap_is_an_error_naming_an_offset_never_a_panic() {
+    // Issue 15: one flipped bit panicked with "capacity overflow", aborted
+    // allocating 8e18 bytes, or silently changed RSSI values.
+    let (s, _) = beaconloc_io::read_scenario(&example()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.mcap");
+    write_scenario_mcap(&good, &s, &Topics::default(), &[]).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let bad = dir.path().join("bad.mcap");
+    let step = bytes.len() / 97;
+    let mut refused = 0;
+    for k in 0..97 {
+        let mut b = bytes.clone();
+        b[8 + k * step] ^= 1 << (k % 8);
+        std::fs::write(&bad, &b).unwrap();
+        let e = Bag::open(&bad).expect_err("a flipped bit must not read as a good bag");
+        assert!(e.to_string().contains("bad.mcap"), "{e}");
+        refused += 1;
+        // Without CRC checks the lengths are still bounded: an error or a
+        // bag, never an allocation of exabytes (which would abort the test).
+        let _ = Bag::open_with(&bad, ReadOptions { check_crc: false });
+    }
+    assert_eq!(refused, 97);
+    let e = Bag::open(&{
+        let mut b = bytes.clone();
+        let mid = b.len() / 3;
+        b[mid] ^= 0x10;
+        std::fs::write(&bad, &b).unwrap();
+        bad.clone()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("at or before byte"), "{e}");
 }

@@ -17,7 +17,7 @@ use beaconloc::world::grid::OccupancyGrid;
 use beaconloc::sim::{self, Kidnap, Route, SimConfig, ROW_PITCH_M};
 use beaconloc::{Point2, Pose2, Scenario};
 
-use crate::{setup, Error, Result};
+use crate::{Error, Result};
 
 /// Where a trial's kidnapping takes the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -78,7 +78,7 @@ fn free_pose_in_room<R: Rng + ?Sized>(map: &OccupancyGrid, room: usize, clearanc
 
 fn run(seed: u64, cfg: SimConfig) -> Result<Trial> {
     let route = Route::new(&cfg.route)?;
-    let (scenario, truth) = sim::simulate(&cfg, &setup::odometry_noise()?, &mut beaconloc::seeded_rng(seed))?;
+    let (scenario, truth) = sim::simulate(&cfg, &cfg.odometry_noise()?, &mut beaconloc::seeded_rng(seed))?;
     let map = cfg.map_grid()?;
     Ok(Trial { seed, kidnap: truth.kidnaps.first().copied(), cfg, scenario, route, map })
 }
@@ -137,8 +137,14 @@ pub fn normal_drive(seed: u64, min_s: f64) -> Result<Trial> {
 
 /// [`normal_drive`] with systematic odometry `errors`.
 pub fn normal_drive_with(seed: u64, min_s: f64, errors: sim::OdometryErrors) -> Result<Trial> {
+    normal_drive_odometry(seed, min_s, sim::OdometryConfig { errors, ..sim::OdometryConfig::default() })
+}
+
+/// [`normal_drive`] with the wheel odometry's systematic errors and
+/// random noise both given.
+pub fn normal_drive_odometry(seed: u64, min_s: f64, odometry: sim::OdometryConfig) -> Result<Trial> {
     let mut cfg = sim::kidnap_twins()?;
-    cfg.odometry.errors = errors;
+    cfg.odometry = odometry;
     cfg.route.kidnaps.clear();
     let mut pts = Vec::new();
     loop {

@@ -84,6 +84,8 @@ pub struct OdoRow {
     /// The calibrated fused filter's gains after [`READ_AFTER_M`] (or at
     /// the end of a shorter drive).
     pub gains: Option<OdometryGains>,
+    /// The same calibrator's fed the true poses ([`truth_fed_gains`]).
+    pub truth_fed: OdometryGains,
 }
 
 /// Seconds each drive lasts at least (about 100 m in kidnap-twins).
@@ -106,7 +108,8 @@ pub fn compute(seed: u64, n: u64, map: &Arc<RssiMap>) -> Result<Vec<OdoRow>> {
         let f0 = run_fused(&good, None, s, None)?.0;
         let f1 = run_fused(&biased, None, s, None)?.0;
         let (f2, gains) = run_fused(&biased, Some(OdometryCalibration::default()), s, t_read)?;
-        Ok(OdoRow { seed: s, driven_m, fused_m: [f0, f1, f2], ble_m: [ble(&good)?, ble(&biased)?], gains })
+        let truth_fed = truth_fed_gains(&biased, OdometryCalibration::default(), t_read)?;
+        Ok(OdoRow { seed: s, driven_m, fused_m: [f0, f1, f2], ble_m: [ble(&good)?, ble(&biased)?], gains, truth_fed })
     })
 }
 
@@ -197,4 +200,54 @@ pub fn write_sweep(rows: &[SweepRow], n: u64, seed: u64, md: &mut String, dir: &
         csv.row(row);
     }
     csv.write(&dir.join("odometry_sweep.csv"))
+}
+
+/// The same calibrator fed the true poses at the filter's scan times
+/// (position and heading std 0) instead of the filter's: its gains when
+/// the truth reached `t_read` (else at the end). What is left is the
+/// random odometry noise's share, a floor no localizer's poses can beat.
+/// With the thesis's noise (variance `a3` m^2 per m driven and `a2` rad^2
+/// per m, each of `rot1` and `rot2`, [`beaconloc::pf::motion::THESIS_ALPHA`])
+/// the translation scale of 100 m carries an error of about
+/// `sqrt(a3 / 100 m)` = 1 % (one std) however it is estimated, and the
+/// heading a random walk of `sqrt(2 a2 100 m)` = 1 rad against the few
+/// tens of radians the drive turns.
+pub fn truth_fed_gains(p: &Prepared, cal: OdometryCalibration, t_read: Option<f64>) -> Result<OdometryGains> {
+    let mut c = beaconloc::pf::OdometryCalibrator::new(cal)?;
+    let mut odom = None;
+    for &ev in &p.events {
+        match ev {
+            Ev::Odom(o) => odom = Some(o.pose_in_odom),
+            Ev::Scan(sc) => {
+                if t_read.is_some_and(|t| sc.t_s >= t) {
+                    return Ok(c.gains());
+                }
+                if let Some(o) = odom {
+                    c.observe(sc.t_s, p.trial().route.pose_at(sc.t_s), 0.0, 0.0, o);
+                }
+            }
+            Ev::Rssi(_) => {}
+        }
+    }
+    Ok(c.gains())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kidnap_trials::normal_drive_odometry;
+    use beaconloc::sim::OdometryConfig;
+
+    #[test]
+    fn fed_the_truth_without_random_noise_the_calibrator_finds_the_scales() {
+        // The floor of `truth_fed_gains` is the random odometry noise: with
+        // none, the calibrator fed true poses finds the systematic errors.
+        let errors = OdometryErrors::from_wheel_errors(WHEEL_RADIUS_ERROR, TRACK_ERROR).unwrap();
+        let t = normal_drive_odometry(3, 150.0, OdometryConfig { alpha: [0.0; 4], errors }).unwrap();
+        let p = Prepared::new(&t, None).unwrap();
+        let g = truth_fed_gains(&p, OdometryCalibration::default(), None).unwrap();
+        assert!((g.wheel_radius_error() - WHEEL_RADIUS_ERROR).abs() < 2e-3, "{}", g.summary());
+        assert!((g.track_error() - TRACK_ERROR).abs() < 5e-3, "{}", g.summary());
+        assert!(g.fixes > 20, "{}", g.summary());
+    }
 }

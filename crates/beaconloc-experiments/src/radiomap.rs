@@ -238,13 +238,15 @@ pub fn write(r: &RadioMapResults, dir: &Path, seed: u64, n_seeds: u64) -> Result
     }
     md_odometry(&mut md, &r.odometry, &mut headline);
     if !r.odometry.is_empty() {
-        let mut c = Csv::new(&["seed", "driven_m", "fused_perfect_m", "fused_biased_m", "fused_calibrated_m", "ble_perfect_m", "ble_biased_m", "wheel_radius_error", "track_error"]);
+        let mut c = Csv::new(&["seed", "driven_m", "fused_perfect_m", "fused_biased_m", "fused_calibrated_m", "ble_perfect_m", "ble_biased_m", "wheel_radius_error", "track_error", "truth_fed_wheel_radius_error", "truth_fed_track_error"]);
         for o in &r.odometry {
             let g = |f: fn(&beaconloc::pf::OdometryGains) -> f64| o.gains.as_ref().map_or(String::new(), |g| num(f(g)));
             let mut row = vec![o.seed.to_string(), num(o.driven_m)];
             row.extend(o.fused_m.iter().chain(&o.ble_m).map(|v| num(*v)));
             row.push(g(|g| g.wheel_radius_error()));
             row.push(g(|g| g.track_error()));
+            row.push(num(o.truth_fed.wheel_radius_error()));
+            row.push(num(o.truth_fed.track_error()));
             c.row(row);
         }
         files.push(c.write(&dir.join("odometry.csv"))?);
@@ -296,6 +298,8 @@ fn md_odometry(md: &mut String, rows: &[crate::odometry::OdoRow], headline: &mut
                 f(o.ble_m[1]),
                 pct(o.gains.map(|g| g.wheel_radius_error())),
                 pct(o.gains.map(|g| g.track_error())),
+                pct(Some(o.truth_fed.wheel_radius_error())),
+                pct(Some(o.truth_fed.track_error())),
             ]
         })
         .collect();
@@ -306,9 +310,11 @@ fn md_odometry(md: &mut String, rows: &[crate::odometry::OdoRow], headline: &mut
     let er: Vec<f64> = rows.iter().filter_map(|o| o.gains.map(|g| (g.wheel_radius_error() - WHEEL_RADIUS_ERROR).abs())).collect();
     let et: Vec<f64> = rows.iter().filter_map(|o| o.gains.map(|g| (g.track_error() - TRACK_ERROR).abs())).collect();
     let within = |v: &[f64], tol: f64| v.iter().filter(|&&x| x <= tol).count();
-    table.push(vec!["mean".into(), format!("{:.0}", mean(|o| o.driven_m)), f(fp), f(fb), f(fc), f(bp), f(bb), "".into(), "".into()]);
+    let tr: Vec<f64> = rows.iter().map(|o| (o.truth_fed.wheel_radius_error() - WHEEL_RADIUS_ERROR).abs()).collect();
+    let tt: Vec<f64> = rows.iter().map(|o| (o.truth_fed.track_error() - TRACK_ERROR).abs()).collect();
+    table.push(vec!["mean".into(), format!("{:.0}", mean(|o| o.driven_m)), f(fp), f(fb), f(fc), f(bp), f(bb), "".into(), "".into(), "".into(), "".into()]);
     md.push_str(&md_table(
-        &["seed", "driven [m]", "fused, perfect odometry", "fused, biased", "fused, biased, calibrating", "BLE PF, perfect", "BLE PF, biased", "radius error found", "track error found"],
+        &["seed", "driven [m]", "fused, perfect odometry", "fused, biased", "fused, biased, calibrating", "BLE PF, perfect", "BLE PF, biased", "radius error found", "track error found", "radius, fed the truth", "track, fed the truth"],
         &table,
     ));
     let _ = writeln!(
@@ -323,6 +329,16 @@ fn md_odometry(md: &mut String, rows: &[crate::odometry::OdoRow], headline: &mut
         et.len(),
         100.0 * er.iter().sum::<f64>() / er.len().max(1) as f64,
         100.0 * et.iter().sum::<f64>() / et.len().max(1) as f64,
+    );
+    let _ = writeln!(
+        md,
+        "\nThe same calibrator fed the true poses (the last two columns: what the random odometry noise alone leaves, see `odometry::truth_fed_gains`): radius within 1 % in {} of {}, track within 3 % in {} of {} (mean absolute error {:.1} % and {:.1} %).",
+        within(&tr, 0.01),
+        tr.len(),
+        within(&tt, 0.03),
+        tt.len(),
+        100.0 * tr.iter().sum::<f64>() / tr.len().max(1) as f64,
+        100.0 * tt.iter().sum::<f64>() / tt.len().max(1) as f64,
     );
     headline.push(("fused error, biased odometry calibrating / perfect".into(), format!("{:.2}", fc / fp)));
     headline.push(("BLE PF error, biased / perfect odometry".into(), format!("{:.2}", bb / bp)));

@@ -119,6 +119,15 @@ pub enum IoError {
         /// What is wrong.
         why: String,
     },
+    /// Files of one scenario that disagree with each other (times on
+    /// different clocks...).
+    #[error("{}: {why}", path.display())]
+    Inconsistent {
+        /// The scenario folder.
+        path: PathBuf,
+        /// What disagrees.
+        why: String,
+    },
     /// Data given to a writer that the readers would reject or could not
     /// give back unchanged (a NaN, an empty or duplicate beacon id, a beacon
     /// index out of range...). Nothing is written to `path` in that case.
@@ -166,7 +175,7 @@ impl IoError {
             | IoError::DuplicateBeacon { line, .. }
             | IoError::Unwritable { line, .. } => Some(*line),
             IoError::Yaml { line, .. } => *line,
-            IoError::MissingFile { .. } | IoError::Io { .. } | IoError::Empty { .. } => None,
+            IoError::MissingFile { .. } | IoError::Io { .. } | IoError::Empty { .. } | IoError::Inconsistent { .. } => None,
         }
     }
 
@@ -183,6 +192,7 @@ impl IoError {
             | IoError::NonFinite { path, .. }
             | IoError::DuplicateBeacon { path, .. }
             | IoError::Unwritable { path, .. }
+            | IoError::Inconsistent { path, .. }
             | IoError::Yaml { path, .. } => path,
         }
     }

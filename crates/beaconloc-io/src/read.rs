@@ -217,6 +217,28 @@ impl Row<'_> {
         self.parse_number(c, v)
     }
 
+    /// A required coordinate, m: finite and within
+    /// [`beaconloc::MAX_COORD_M`] of the origin (a building, not a planet:
+    /// beyond it distances squared overflow and every pose becomes NaN).
+    pub(crate) fn coordinate(&self, c: Col) -> Result<f64> {
+        let v = self.number(c)?;
+        if v.abs() > beaconloc::MAX_COORD_M {
+            return Err(self.error(c, self.text(c), format!("is beyond {} m, the largest coordinate beaconloc accepts", beaconloc::MAX_COORD_M)));
+        }
+        Ok(v)
+    }
+
+    /// A required RSSI, dBm, within [`beaconloc::RSSI_RANGE_DBM`] (what
+    /// a BLE controller can report).
+    pub(crate) fn rssi(&self, c: Col) -> Result<f64> {
+        let v = self.number(c)?;
+        let (lo, hi) = beaconloc::RSSI_RANGE_DBM;
+        if !(lo..=hi).contains(&v) {
+            return Err(self.error(c, self.text(c), format!("is outside [{lo}, {hi}] dBm, the RSSI a BLE receiver can report")));
+        }
+        Ok(v)
+    }
+
     /// A finite number in an optional column; an empty field or an absent
     /// column is `None`.
     pub(crate) fn optional_number(&self, c: Option<Col>) -> Result<Option<f64>> {
@@ -241,6 +263,29 @@ impl Row<'_> {
             Ok(v)
         }
     }
+}
+
+/// Settles the time column `col` of `path` collected in `times` (one per
+/// row of `out`, in order): its unit recognized, refused rows named by
+/// line ([`crate::time`]), and a column not in seconds converted, noted in
+/// `report.time_units`.
+pub(crate) fn settle_times<T>(
+    path: &Path,
+    col: Col,
+    times: &crate::time::Times,
+    out: &mut [T],
+    t: impl Fn(&mut T) -> &mut f64,
+    report: &mut LoadReport,
+) -> Result<()> {
+    let unit = times.settle(path, col)?;
+    if unit != crate::time::TimeUnit::Seconds {
+        let k = unit.per_second();
+        for r in out.iter_mut() {
+            *t(r) /= k;
+        }
+        report.time_units.insert(format!("{}:{}", file_label(path), col.name), unit.name().to_string());
+    }
+    Ok(())
 }
 
 /// Stable sort by time; returns how many rows were out of order, i.e.
@@ -316,8 +361,13 @@ fn beacons_from(path: &Path, input: impl Read, report: &mut LoadReport) -> Resul
                 first_line: first,
             });
         }
-        let position = Point2::new(row.number(x)?, row.number(y)?);
+        let position = Point2::new(row.coordinate(x)?, row.coordinate(y)?);
         let z_m = row.optional_number(z)?;
+        if let (Some(c), Some(v)) = (z, z_m) {
+            if v.abs() > beaconloc::MAX_COORD_M {
+                return Err(row.error(c, row.text(c), format!("is beyond {} m, the largest coordinate beaconloc accepts", beaconloc::MAX_COORD_M)));
+            }
+        }
         let model = match (row.optional_number(a)?, row.optional_number(n)?) {
             (None, None) => None,
             (Some(rssi_at_1m), Some(exponent)) => Some(PathLossModel::new(rssi_at_1m, exponent).map_err(|e| {
@@ -381,15 +431,20 @@ fn rssi_from(path: &Path, input: impl Read, beacons: &[Beacon], report: &mut Loa
     let rssi = tab.required("rssi")?;
     tab.report_unused(report);
     let mut out = Vec::new();
+    let mut times = crate::time::Times::default();
     while let Some(row) = tab.next_row()? {
         let t_s = row.number(t)?;
         let id = row.non_empty(beacon, "a beacon id")?;
-        let rssi_dbm = row.number(rssi)?;
+        let rssi_dbm = row.rssi(rssi)?;
         match index.get(id) {
-            Some(beacon) => out.push(RssiSample { t_s, beacon, rssi_dbm }),
+            Some(beacon) => {
+                times.push(row.line, t_s);
+                out.push(RssiSample { t_s, beacon, rssi_dbm })
+            }
             None => report.add_unknown_beacon(&label, id),
         }
     }
+    settle_times(path, t, &times, &mut out, |s| &mut s.t_s, report)?;
     report.add_out_of_order(&label, sort_by_time(&mut out, |s| s.t_s));
     report.files_read.push(label);
     Ok(out)
@@ -415,12 +470,13 @@ fn odom_from(path: &Path, input: impl Read, report: &mut LoadReport) -> Result<V
     let theta = tab.required("theta")?;
     tab.report_unused(report);
     let mut out = Vec::new();
+    let mut times = crate::time::Times::default();
     while let Some(row) = tab.next_row()? {
-        out.push(OdomSample {
-            t_s: row.number(t)?,
-            pose_in_odom: Pose2::new(row.number(x)?, row.number(y)?, row.number(theta)?),
-        });
+        let t_s = row.number(t)?;
+        times.push(row.line, t_s);
+        out.push(OdomSample { t_s, pose_in_odom: Pose2::new(row.coordinate(x)?, row.coordinate(y)?, row.number(theta)?) });
     }
+    settle_times(path, t, &times, &mut out, |s| &mut s.t_s, report)?;
     report.add_out_of_order(&label, sort_by_time(&mut out, |s| s.t_s));
     report.files_read.push(label);
     Ok(out)
@@ -446,14 +502,13 @@ fn truth_from(path: &Path, input: impl Read, report: &mut LoadReport) -> Result<
     let theta = tab.optional("theta");
     tab.report_unused(report);
     let mut out = Vec::new();
+    let mut times = crate::time::Times::default();
     while let Some(row) = tab.next_row()? {
-        out.push(TruthSample {
-            t_s: row.number(t)?,
-            x_m: row.number(x)?,
-            y_m: row.number(y)?,
-            theta_rad: row.optional_number(theta)?,
-        });
+        let t_s = row.number(t)?;
+        times.push(row.line, t_s);
+        out.push(TruthSample { t_s, x_m: row.coordinate(x)?, y_m: row.coordinate(y)?, theta_rad: row.optional_number(theta)? });
     }
+    settle_times(path, t, &times, &mut out, |s| &mut s.t_s, report)?;
     report.add_out_of_order(&label, sort_by_time(&mut out, |s| s.t_s));
     report.files_read.push(label);
     Ok(out)
@@ -490,7 +545,10 @@ fn calibration_from(
         if distance_m <= 0.0 {
             return Err(row.error(distance, row.text(distance), "must be > 0 (a distance in metres)"));
         }
-        let rssi_dbm = row.number(rssi)?;
+        if distance_m > beaconloc::MAX_COORD_M {
+            return Err(row.error(distance, row.text(distance), format!("is beyond {} m, the largest distance beaconloc accepts", beaconloc::MAX_COORD_M)));
+        }
+        let rssi_dbm = row.rssi(rssi)?;
         match index.get(id) {
             Some(beacon) => out.push(CalibrationSample { beacon, distance_m, rssi_dbm }),
             None => report.add_unknown_beacon(&label, id),
@@ -527,10 +585,10 @@ fn fingerprints_from(
     tab.report_unused(report);
     let mut out = Vec::new();
     while let Some(row) = tab.next_row()? {
-        let x_m = row.number(x)?;
-        let y_m = row.number(y)?;
+        let x_m = row.coordinate(x)?;
+        let y_m = row.coordinate(y)?;
         let id = row.non_empty(beacon, "a beacon id")?;
-        let rssi_dbm = row.number(rssi)?;
+        let rssi_dbm = row.rssi(rssi)?;
         match index.get(id) {
             Some(beacon) => out.push(FingerprintRow { x_m, y_m, beacon, rssi_dbm }),
             None => report.add_unknown_beacon(&label, id),
@@ -665,5 +723,41 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
         Some((p, f)) => crate::scans::scenario_scans(&p, f, &mut report)?,
         None => Vec::new(),
     };
+    let spans = [
+        (RSSI, span(rssi.iter().map(|s| s.t_s))),
+        (ODOM, span(odom.iter().map(|s| s.t_s))),
+        (TRUTH, span(truth.iter().map(|s| s.t_s))),
+        (crate::scans::SCANS_FILE, span(scans.iter().map(|s| s.t_s))),
+    ];
+    check_one_clock(dir, &spans)?;
     Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans }, report))
+}
+
+/// First and last of `times` (`None`: empty).
+fn span(times: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    times.fold(None, |acc, t| Some(acc.map_or((t, t), |(lo, hi): (f64, f64)| (lo.min(t), hi.max(t)))))
+}
+
+/// The time series of one scenario must share a clock: together they may
+/// span at most [`crate::time::MAX_SPAN_S`] (one file in epoch seconds and
+/// another from the run's start would make a localizer tick through 56
+/// years).
+fn check_one_clock(dir: &Path, spans: &[(&str, Option<(f64, f64)>)]) -> Result<()> {
+    let given: Vec<(&str, (f64, f64))> = spans.iter().filter_map(|(n, s)| s.map(|s| (*n, s))).collect();
+    let Some(first) = given.iter().min_by(|a, b| a.1 .0.total_cmp(&b.1 .0)) else { return Ok(()) };
+    let Some(last) = given.iter().max_by(|a, b| a.1 .1.total_cmp(&b.1 .1)) else { return Ok(()) };
+    if last.1 .1 - first.1 .0 > crate::time::MAX_SPAN_S {
+        return Err(IoError::Inconsistent {
+            path: dir.to_path_buf(),
+            why: format!(
+                "the files do not share a clock: {} starts at t = {} s and {} ends at t = {} s, more than a scenario may span ({:e} s); give every file's t on the same clock (all from the run's start, or all since the epoch)",
+                first.0,
+                first.1 .0,
+                last.0,
+                last.1 .1,
+                crate::time::MAX_SPAN_S
+            ),
+        });
+    }
+    Ok(())
 }

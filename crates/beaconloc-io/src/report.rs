@@ -36,6 +36,9 @@ pub struct LoadReport {
     /// Files present under a name of the format but holding something else,
     /// left unread, with why (a UJI survey's `scans.csv` is not laser sweeps).
     pub files_not_read: BTreeMap<String, String>,
+    /// Per `file:column`: time columns found in a unit other than seconds
+    /// (nanoseconds since the epoch...), converted to seconds.
+    pub time_units: BTreeMap<String, String>,
 }
 
 impl LoadReport {
@@ -45,6 +48,7 @@ impl LoadReport {
             && self.out_of_order_rows.is_empty()
             && self.ignored_columns.is_empty()
             && self.files_not_read.is_empty()
+            && self.time_units.is_empty()
     }
 
     /// Total rows skipped for unknown beacons, over all files.
@@ -93,6 +97,9 @@ impl fmt::Display for LoadReport {
         for (file, cols) in &self.ignored_columns {
             let list: Vec<String> = cols.iter().map(|c| format!("`{c}`")).collect();
             write!(f, "\n{file}: unknown column{} {} ignored", if cols.len() == 1 { "" } else { "s" }, list.join(", "))?;
+        }
+        for (file, unit) in &self.time_units {
+            write!(f, "\n{file}: times in {unit}, converted to seconds")?;
         }
         for (file, n) in &self.out_of_order_rows {
             write!(f, "\n{file}: {n} {} out of time order, sorted by t", rows(*n))?;

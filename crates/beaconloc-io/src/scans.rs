@@ -117,9 +117,13 @@ fn scans_from_table<R: Read>(tab: &mut Table<R>, report: &mut LoadReport) -> Res
     tab.report_unused(report);
     let cols = SpecCols { angle_min, angle_increment, range_min, range_max, ranges, mount };
     let mut out = Vec::new();
+    let mut times = crate::time::Times::default();
     while let Some(row) = tab.next_row()? {
-        out.push(scan_of(&row, t, &cols)?);
+        let scan = scan_of(&row, t, &cols)?;
+        times.push(row.line, scan.t_s);
+        out.push(scan);
     }
+    crate::read::settle_times(tab.path(), t, &times, &mut out, |s| &mut s.t_s, report)?;
     report.add_out_of_order(&label, sort_by_time(&mut out, |s| s.t_s));
     report.files_read.push(label);
     Ok(out)

@@ -401,3 +401,73 @@ fn read_beacons_accepts_the_file_or_its_folder() {
     let e = read_beacons(Path::new("/nonexistent/beacons.csv")).unwrap_err();
     assert!(matches!(e, IoError::MissingFile { .. }));
 }
+
+// Hostile input (issue 15): absurd-but-finite values and timestamps in
+// the wrong unit.
+
+#[test]
+fn times_in_nanoseconds_since_the_epoch_are_converted_and_noted() {
+    let ns = |s: f64| format!("{}", ((1.766e9 + s) * 1e9) as u64);
+    let rssi = format!("t,beacon,rssi\n{},A,-70\n{},B,-71\n{},C,-72\n", ns(0.0), ns(0.5), ns(1.0));
+    let odom = format!("t,x,y,theta\n{},0,0,0\n{},0.1,0,0\n", ns(0.0), ns(1.0));
+    let dir = folder(&[("beacons.csv", BEACONS), ("rssi.csv", &rssi), ("odom.csv", &odom)]);
+    let (s, report) = read_scenario(dir.path()).unwrap();
+    assert!((s.rssi[1].t_s - (1.766e9 + 0.5)).abs() < 1e-5, "{}", s.rssi[1].t_s);
+    assert!((s.odom[1].t_s - (1.766e9 + 1.0)).abs() < 1e-5);
+    let text = report.to_string();
+    assert!(text.contains("rssi.csv:t: times in nanoseconds since the epoch, converted to seconds"), "{text}");
+    assert!(!report.is_clean());
+}
+
+#[test]
+fn one_timestamp_in_another_unit_is_refused_by_line_not_looped_over() {
+    let mut rssi = String::from("t,beacon,rssi\n");
+    for k in 0..200 {
+        let t = if k == 98 { "1e16".to_string() } else { format!("{}", 0.1 * k as f64) };
+        rssi.push_str(&format!("{t},A,-70\n"));
+    }
+    let e = read_err(&[("beacons.csv", BEACONS), ("rssi.csv", &rssi)]);
+    assert_names(&e, "rssi.csv line 100, column `t`: `10000000000000000`");
+    assert_names(&e, "looks like microseconds since the epoch");
+}
+
+#[test]
+fn files_on_different_clocks_are_refused() {
+    let rssi = "t,beacon,rssi\n1766000000,A,-70\n1766000001,B,-70\n";
+    let odom = "t,x,y,theta\n0,0,0,0\n1,0.1,0,0\n";
+    let e = read_err(&[("beacons.csv", BEACONS), ("rssi.csv", rssi), ("odom.csv", odom)]);
+    assert!(matches!(e, IoError::Inconsistent { .. }), "{e:?}");
+    assert_names(&e, "the files do not share a clock: odom.csv starts at t = 0 s and rssi.csv ends at t = 1766000001 s");
+}
+
+#[test]
+fn absurd_coordinates_and_rssi_are_refused_with_their_place() {
+    let e = read_err(&[("beacons.csv", "id,x,y\nA,0,0\nB,1e308,0\n")]);
+    assert_names(&e, "beacons.csv line 3, column `x`: `1e308` is beyond 100000 m");
+    for (bad, col) in [("1e308", "rssi"), ("81", "rssi"), ("-128", "rssi")] {
+        let rssi = format!("t,beacon,rssi\n0,A,-70\n0.1,B,{bad}\n");
+        let e = read_err(&[("beacons.csv", BEACONS), ("rssi.csv", &rssi)]);
+        assert_names(&e, &format!("rssi.csv line 3, column `{col}`: `{bad}` is outside [-127, 20] dBm"));
+    }
+    let e = read_err(&[("beacons.csv", BEACONS), ("fingerprints.csv", "x,y,beacon,rssi\n1,1,A,-70\n1,-2e200,A,-70\n")]);
+    assert_names(&e, "fingerprints.csv line 3, column `y`: `-2e200` is beyond");
+    let e = read_err(&[("beacons.csv", BEACONS), ("calibration.csv", "beacon,distance,rssi\nA,1,-60\nA,2,+81\n")]);
+    assert_names(&e, "calibration.csv line 3, column `rssi`: `+81` is outside");
+    let e = read_err(&[("beacons.csv", BEACONS), ("truth.csv", "t,x,y\n0,0,0\n1,1e300,0\n")]);
+    assert_names(&e, "truth.csv line 3, column `x`");
+}
+
+#[test]
+fn a_map_resolution_of_1e_300_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut pgm = b"P5\n2 2\n255\n".to_vec();
+    pgm.extend([254u8, 254, 0, 254]);
+    fs::write(dir.path().join("map.pgm"), pgm).unwrap();
+    let yaml = "image: map.pgm\nmode: trinary\nresolution: 1e-300\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+    fs::write(dir.path().join("map.yaml"), yaml).unwrap();
+    let e = beaconloc_io::read_map(&dir.path().join("map.yaml")).unwrap_err();
+    assert_names(&e, "map.yaml");
+    assert_names(&e, "must be within [0.001, 100] m per cell");
+    fs::write(dir.path().join("map.yaml"), yaml.replace("1e-300", "0.05")).unwrap();
+    assert!(beaconloc_io::read_map(&dir.path().join("map.yaml")).is_ok());
+}

@@ -20,6 +20,22 @@ fn finite() -> impl Strategy<Value = f64> {
     ]
 }
 
+/// [`finite`] within what the readers accept as a coordinate.
+fn coord() -> impl Strategy<Value = f64> {
+    finite().prop_filter("a coordinate", |v| v.abs() <= beaconloc::MAX_COORD_M)
+}
+
+/// [`finite`] within what the readers accept as times of one scenario.
+fn time() -> impl Strategy<Value = f64> {
+    finite().prop_filter("a time of one run", |v| v.abs() <= 1e6)
+}
+
+/// An RSSI a BLE receiver can report, on a 1/8 dB grid and anywhere.
+fn rssi() -> impl Strategy<Value = f64> {
+    let (lo, hi) = beaconloc::RSSI_RANGE_DBM;
+    prop_oneof![lo..=hi, (-1016i32..=160).prop_map(|i| f64::from(i) / 8.0)]
+}
+
 fn positive() -> impl Strategy<Value = f64> {
     use proptest::num::f64::{NORMAL, POSITIVE, SUBNORMAL};
     prop_oneof![POSITIVE | NORMAL | SUBNORMAL, 0.01..50.0f64]
@@ -31,9 +47,9 @@ fn beacon(i: usize) -> impl Strategy<Value = Beacon> {
     // writer must quote.
     (
         "[A-Za-z0-9:,\" _-]{0,8}",
-        finite(),
-        finite(),
-        proptest::option::of(finite()),
+        coord(),
+        coord(),
+        proptest::option::of(coord()),
         proptest::option::of((finite(), positive())),
     )
         .prop_map(move |(name, x, y, z_m, model)| Beacon {
@@ -55,11 +71,11 @@ fn scenario() -> impl Strategy<Value = Scenario> {
             let beacons: Vec<_> = (0..n).map(beacon).collect();
             (
                 beacons,
-                proptest::collection::vec((finite(), 0..n, finite()), 0..20),
-                proptest::collection::vec((finite(), finite(), finite(), finite()), 0..20),
-                proptest::collection::vec((finite(), finite(), finite(), proptest::option::of(finite())), 0..20),
-                proptest::collection::vec((0..n, positive(), finite()), 0..10),
-                proptest::collection::vec((finite(), finite(), 0..n, finite()), 0..10),
+                proptest::collection::vec((time(), 0..n, rssi()), 0..20),
+                proptest::collection::vec((time(), coord(), coord(), finite()), 0..20),
+                proptest::collection::vec((time(), coord(), coord(), proptest::option::of(finite())), 0..20),
+                proptest::collection::vec((0..n, positive().prop_filter("a distance", |d| *d <= beaconloc::MAX_COORD_M), rssi()), 0..10),
+                proptest::collection::vec((coord(), coord(), 0..n, rssi()), 0..10),
             )
         })
         .prop_map(|(beacons, rssi, odom, truth, calibration, fingerprints)| Scenario {

@@ -62,6 +62,17 @@ pub mod sim;
 pub mod world;
 
 pub use error::Error;
+
+/// Coordinates (beacons, surveys, poses, the simulator's route, area and
+/// walls) must lie within this distance of the origin, m: a building, not
+/// a planet (beyond it squared distances lose their precision, and at
+/// 1e154 they overflow to infinity and every pose becomes NaN).
+pub const MAX_COORD_M: f64 = 1e5;
+
+/// The RSSI a BLE controller can report, dBm: the HCI LE advertising
+/// report's range, -127 to +20 (Bluetooth Core 5.x, Vol 4 Part E 7.7.65.2;
+/// 127 there means "not available", not a reading).
+pub const RSSI_RANGE_DBM: (f64, f64) = (-127.0, 20.0);
 pub use rssi::{FilterBank, FilterSpec, PathLossModel, RssiFilter};
 pub use world::{
     wrap_angle, Beacon, BeaconId, CalibrationSample, Cov2, FingerprintRow, OdomSample, Point2, Pose2, PoseEstimate, RssiSample,

@@ -281,7 +281,17 @@ impl OnlineLocator {
                 }
                 while let Some(tick) = p.tick.filter(|&t| due(t)) {
                     p.solve(tick, &ctx, self.sigma_db, &mut self.stats, out);
-                    p.tick = Some(tick + period);
+                    let next = tick + period;
+                    // At 1e16 s (nanoseconds read as seconds) adding the
+                    // period gives the same time back: the clock would
+                    // never advance. One solve per sample then, each
+                    // skipped tick counted.
+                    if next <= tick {
+                        self.stats.record_no_fix("clock too coarse for the period at this time".into(), 1);
+                        p.tick = Some(t_s.max(tick).next_up());
+                        break;
+                    }
+                    p.tick = Some(next);
                 }
             }
             Engine::Pf(p) => {
@@ -614,6 +624,28 @@ mod tests {
                 loc.stats().no_fix.iter().filter(|(w, _)| w.contains("clock")).map(|(_, n)| n).sum();
             assert!(jumped > 900_000_000, "{method}: {:?}", loc.stats());
             assert!(out.len() < 10, "{method}: {}", out.len());
+        }
+    }
+
+    #[test]
+    fn a_time_so_large_the_period_vanishes_does_not_stall_the_clock() {
+        // One advertisement stamped in nanoseconds among seconds (t = 1e16,
+        // where 1e16 + 0.5 == 1e16): the loop used to add the period
+        // forever. A live or DDS source is not validated like a file.
+        let s = lab(3);
+        for method in ["trilat-gn", "knn3", "pf"] {
+            let fp = if method == "knn3" { s.fingerprints.clone() } else { Vec::new() };
+            let mut loc = OnlineLocator::new(&s.beacons, &models(&s), &fp, method.parse().unwrap(), &cfg(), false).unwrap();
+            let mut out = Vec::new();
+            for r in &s.rssi[..50] {
+                loc.push_rssi(*r, &mut out);
+            }
+            for k in 0..5 {
+                loc.push_rssi(RssiSample { t_s: 1e16 + 4.0 * k as f64, ..s.rssi[50] }, &mut out);
+            }
+            loc.advance(1e16 + 40.0, &mut out);
+            assert!(out.len() < 100, "{method}: {}", out.len());
+            assert!(out.iter().all(|p| p.x_m.is_finite() && p.y_m.is_finite()), "{method}");
         }
     }
 

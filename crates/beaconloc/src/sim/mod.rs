@@ -230,9 +230,9 @@ impl SimConfig {
 }
 
 /// Coordinates (beacons, route, area, walls) must lie within this distance
-/// of the origin, m: a building, not a planet (and the shadowing field's
-/// phases stay accurate).
-pub const MAX_COORD_M: f64 = 1e5;
+/// of the origin, m (the crate's bound; the shadowing field's phases stay
+/// accurate within it too).
+pub use crate::MAX_COORD_M;
 
 /// The most rows (advertisements, truth, odometry and survey samples
 /// together) one simulation may generate: a typo in a configuration (a

@@ -54,13 +54,33 @@ pub struct OccupancyGrid {
     cells: Vec<Cell>,
 }
 
+/// The finest and the coarsest cell a grid may have, m: a millimetre and
+/// a hundred metres (nav2 maps are 0.01-0.1 m; at 1e-300 every cell index
+/// overflows and every pose lands at the origin).
+pub const RESOLUTION_RANGE_M: (f64, f64) = (1e-3, 100.0);
+
 impl OccupancyGrid {
-    /// A validated grid. `cells[cy * width + cx]` is the cell whose lower-left
+    /// A validated grid (resolution within [`RESOLUTION_RANGE_M`], origin
+    /// within [`crate::MAX_COORD_M`]). `cells[cy * width + cx]` is the cell whose lower-left
     /// corner is `origin + (cx, cy) * resolution_m`.
     pub fn new(resolution_m: f64, origin: Point2, width: usize, height: usize, cells: Vec<Cell>) -> Result<Self> {
         positive("resolution_m", resolution_m)?;
+        if !(RESOLUTION_RANGE_M.0..=RESOLUTION_RANGE_M.1).contains(&resolution_m) {
+            return Err(Error::InvalidParameter {
+                name: "resolution_m",
+                value: resolution_m.to_string(),
+                why: "must be within [0.001, 100] m per cell",
+            });
+        }
         finite("origin.x", origin.x)?;
         finite("origin.y", origin.y)?;
+        if origin.x.abs().max(origin.y.abs()) > crate::MAX_COORD_M {
+            return Err(Error::InvalidParameter {
+                name: "origin",
+                value: format!("({}, {})", origin.x, origin.y),
+                why: "must lie within 100000 m of (0, 0)",
+            });
+        }
         if width == 0 || height == 0 {
             return Err(Error::InvalidParameter {
                 name: "width x height",

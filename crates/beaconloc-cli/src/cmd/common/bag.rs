@@ -30,6 +30,10 @@ pub struct BagArgs {
     /// bag, instead of the bag's beacon map.
     #[arg(long)]
     pub beacons: Option<PathBuf>,
+    /// With an MCAP bag: do not check its CRCs (to salvage a bag known to
+    /// be damaged; lengths are still bounded).
+    #[arg(long)]
+    pub no_crc: bool,
 }
 
 impl BagArgs {
@@ -61,7 +65,8 @@ pub fn read_bag_with(
         Some(p) => Some(beaconloc_io::read_beacons(p).with_context(|| format!("reading beacons {}", p.display()))?),
         None => None,
     };
-    let bag = Bag::open(path).with_context(|| format!("reading bag {}", path.display()))?;
+    let opts = beaconloc_bag::read::ReadOptions { check_crc: !a.no_crc };
+    let bag = Bag::open_with(path, opts).with_context(|| format!("reading bag {}", path.display()))?;
     eprintln!("{}: {} ({} messages)", path.display(), bag.format, bag.messages.len());
     let (s, mut report, meta) =
         scenario_from_bag(&bag, topics, beacons).with_context(|| format!("reading bag {}", path.display()))?;
