@@ -157,7 +157,7 @@ fn bad_input_is_an_error_naming_what_is_wrong() {
     let tmp = tempfile::tempdir().unwrap();
     let s = simulate(tmp.path());
     let p = tmp.path().join("p.csv");
-    let mcl = |dir: &Path, extra: &[&str]| run(bin().arg("mcl").arg(dir).arg("--out").arg(&p).args(extra));
+    let mcl = |dir: &Path, extra: &[&str]| run(bin().arg("mcl").arg(dir).arg("--force").arg("--out").arg(&p).args(extra));
 
     // Malformed flags: usage errors, exit 2, before any file is read.
     for (flags, says) in [

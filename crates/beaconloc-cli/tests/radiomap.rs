@@ -39,10 +39,10 @@ fn without_structure_the_default_keeps_path_loss_and_says_why() {
     copy_dir(&example(), &s);
     let err = stderr_of(bin().args(["locate"]).arg(&s).args(["--method", "pf"]));
     assert!(err.contains("measurement model: path loss (the survey's radio map predicts held-out readings no better"), "{err}");
-    let err = stderr_of(bin().args(["locate"]).arg(&s).args(["--method", "pf", "--radio-map", "off"]));
+    let err = stderr_of(bin().args(["locate"]).arg(&s).args(["--method", "pf", "--radio-map", "off", "--force"]));
     assert!(err.contains("measurement model: path loss (--radio-map off)"), "{err}");
     // Trilateration alone: no measurement model to choose, nothing said.
-    let err = stderr_of(bin().args(["locate"]).arg(&s).args(["--method", "trilat"]));
+    let err = stderr_of(bin().args(["locate"]).arg(&s).args(["--method", "trilat", "--force"]));
     assert!(!err.contains("measurement model"), "{err}");
 }
 
@@ -78,7 +78,7 @@ fn build_writes_a_map_locate_uses_it_and_outputs_are_protected() {
     assert!(err.contains("truth-map.csv"), "{err}");
     // A corrupt map is an error naming the file and line, not a panic.
     std::fs::write(&other, "beacon,x,y,mean_dbm,sd_db,p_heard\nA,0,0,-60,3,2\n").unwrap();
-    let out = run(bin().args(["locate"]).arg(&s).args(["--method", "pf", "--radio-map"]).arg(&other));
+    let out = run(bin().args(["locate"]).arg(&s).args(["--method", "pf", "--force", "--radio-map"]).arg(&other));
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("truth-map.csv line 2") && e.contains("probability"), "{e}");
     // Heat maps: one PNG per beacon.

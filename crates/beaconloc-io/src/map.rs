@@ -229,14 +229,16 @@ pub fn write_map(dir: &Path, stem: &str, grid: &OccupancyGrid) -> Result<PathBuf
         }
     }
     let pgm = dir.join(format!("{stem}.pgm"));
-    let tmp = dir.join(format!("{stem}.pgm.tmp"));
+    let (tmp, file) = crate::safe::create_temp_beside(&pgm)?;
     {
         use image::ImageEncoder;
-        let file = fs::File::create(&tmp).map_err(|e| IoError::Io { path: tmp.clone(), source: e })?;
         let enc = image::codecs::pnm::PnmEncoder::new(std::io::BufWriter::new(file)).with_subtype(
             image::codecs::pnm::PnmSubtype::Graymap(image::codecs::pnm::SampleEncoding::Binary),
         );
-        enc.write_image(&buf, w as u32, h as u32, image::ExtendedColorType::L8).map_err(|e| image_err(&tmp, e))?;
+        if let Err(e) = enc.write_image(&buf, w as u32, h as u32, image::ExtendedColorType::L8) {
+            let _ = fs::remove_file(&tmp);
+            return Err(image_err(&tmp, e));
+        }
     }
     fs::rename(&tmp, &pgm).map_err(|e| IoError::Io { path: pgm.clone(), source: e })?;
     let o = grid.origin();
@@ -247,9 +249,7 @@ pub fn write_map(dir: &Path, stem: &str, grid: &OccupancyGrid) -> Result<PathBuf
         crate::format_f64(o.y)
     );
     let path = dir.join(format!("{stem}.yaml"));
-    let tmp = dir.join(format!("{stem}.yaml.tmp"));
-    fs::write(&tmp, yaml).map_err(|e| IoError::Io { path: tmp.clone(), source: e })?;
-    fs::rename(&tmp, &path).map_err(|e| IoError::Io { path: path.clone(), source: e })?;
+    crate::safe::write_bytes_atomic(&path, yaml.as_bytes())?;
     Ok(path)
 }
 

@@ -80,21 +80,16 @@ pub(crate) fn read_meta_as<T: serde::de::DeserializeOwned + Default>(dir: &Path)
     Ok(Some((value, path)))
 }
 
-/// Writes `value` as `dir/scenario.yaml` (to `scenario.yaml.tmp`, then
+/// Writes `value` as `dir/scenario.yaml` (to a temporary file beside it, then
 /// renamed, so a crash never leaves half a file).
 pub(crate) fn write_meta_as<T: Serialize>(dir: &Path, value: &T) -> Result<(), IoError> {
     let path = dir.join(META_FILE);
     let text = serde_yaml_ng::to_string(value).map_err(|e| IoError::Yaml { path: path.clone(), line: None, why: e.to_string() })?;
     fs::create_dir_all(dir).map_err(|e| IoError::Io { path: dir.to_path_buf(), source: e })?;
-    let tmp = dir.join(format!("{META_FILE}.tmp"));
-    let io = |e| IoError::Io { path: tmp.clone(), source: e };
-    let mut f = fs::File::create(&tmp).map_err(io)?;
-    std::io::Write::write_all(&mut f, text.as_bytes()).map_err(io)?;
-    f.sync_all().map_err(io)?;
-    fs::rename(&tmp, &path).map_err(|e| IoError::Io { path: path.clone(), source: e })
+    crate::safe::write_bytes_atomic(&path, text.as_bytes())
 }
 
-/// Writes `dir/scenario.yaml` (to `scenario.yaml.tmp`, then renamed).
+/// Writes `dir/scenario.yaml` (to a temporary file beside it, then renamed).
 pub fn write_meta(dir: &Path, meta: &ScenarioMeta) -> Result<(), IoError> {
     meta.parked_intervals(&dir.join(META_FILE))?;
     write_meta_as(dir, meta)

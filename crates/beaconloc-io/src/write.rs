@@ -1,6 +1,7 @@
-//! Writers. Each file is written to `NAME.tmp`, synced, then renamed over
+//! Writers. Each file is written to a temporary file beside it (see
+//! [`crate::safe`]: never a user's file), synced, then renamed over
 //! `NAME`, so a crash leaves either the old file or the new one, never half
-//! of one. Values the readers would reject are refused before anything is
+//! of one; a target that is not a regular file is refused. Values the readers would reject are refused before anything is
 //! renamed.
 
 use std::collections::HashMap;
@@ -125,13 +126,7 @@ impl Prepared {
 /// on any error removes the temporary file. `path` itself is untouched
 /// until [`Prepared::commit`].
 pub(crate) fn prepare(path: &Path, header: &[&str], body: impl FnOnce(&mut RowWriter) -> Result<()>) -> Result<Prepared> {
-    let Some(name) = path.file_name() else {
-        return Err(io_error(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path")));
-    };
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(".tmp");
-    let tmp = path.with_file_name(tmp_name);
-    let file = File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
+    let (tmp, file) = crate::safe::create_temp_beside(path)?;
     let mut w = RowWriter { writer: csv::Writer::from_writer(file), path: path.to_path_buf(), tmp: tmp.clone(), line: 0 };
     let prepared = Prepared { tmp: tmp.clone(), path: path.to_path_buf() };
     let result = w.row(header).and_then(|()| body(&mut w)).and_then(|()| {

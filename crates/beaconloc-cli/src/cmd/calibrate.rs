@@ -35,9 +35,12 @@ pub struct CalibrateArgs {
     /// Where to write the updated beacons.csv (default: SCENARIO/beacons.calibrated.csv).
     #[arg(long, conflicts_with = "in_place")]
     pub out: Option<PathBuf>,
-    /// Overwrite SCENARIO/beacons.csv.
+    /// Overwrite SCENARIO/beacons.csv, after copying it to
+    /// SCENARIO/beacons.csv.bak (or .bak.1, .bak.2... when that exists).
     #[arg(long)]
     pub in_place: bool,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -172,15 +175,36 @@ fn from_calibration_csv(a: &CalibrateArgs, fit_name: &str) -> Result<()> {
     if a.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&json)?)?;
     }
-    let dest: PathBuf = if a.in_place {
-        a.scenario.join("beacons.csv")
-    } else {
-        a.out.clone().unwrap_or_else(|| a.scenario.join("beacons.calibrated.csv"))
-    };
+    let dest = destination(a)?;
     beaconloc_io::write_beacons(&dest, &beacons).with_context(|| format!("writing {}", dest.display()))?;
     eprintln!("wrote {}", dest.display());
     std::io::stdout().lock().write_all(out.as_bytes())?;
     Ok(())
+}
+
+/// Where the calibrated beacons go: SCENARIO/beacons.csv with
+/// `--in-place` (backed up first), else `--out` or
+/// SCENARIO/beacons.calibrated.csv, checked like every output.
+fn destination(a: &CalibrateArgs) -> Result<PathBuf> {
+    let beacons = a.scenario.join("beacons.csv");
+    if !a.in_place {
+        let dest = a.out.clone().unwrap_or_else(|| a.scenario.join("beacons.calibrated.csv"));
+        crate::cmd::common::check_out_file(&dest, &[&a.scenario], a.force.force)?;
+        return Ok(dest);
+    }
+    beaconloc_io::safe::ensure_replaceable(&beacons)?;
+    let mut backup = a.scenario.join("beacons.csv.bak");
+    let mut k = 1;
+    while std::fs::symlink_metadata(&backup).is_ok() {
+        backup = a.scenario.join(format!("beacons.csv.bak.{k}"));
+        k += 1;
+        if k > 10_000 {
+            anyhow::bail!("{}: 10000 backups already; remove some", a.scenario.display());
+        }
+    }
+    std::fs::copy(&beacons, &backup).with_context(|| format!("backing up {} to {}", beacons.display(), backup.display()))?;
+    eprintln!("backed up {} to {}", beacons.display(), backup.display());
+    Ok(beacons)
 }
 
 /// Readings of one folder: a survey (scans.csv) or RSSI + truth.
@@ -272,11 +296,7 @@ fn from_truth(a: &CalibrateArgs) -> Result<()> {
     if !fit.converged {
         writeln!(out, "note: IRLS stopped after {} iterations without meeting the tolerance", fit.iterations)?;
     }
-    let dest: PathBuf = if a.in_place {
-        a.scenario.join("beacons.csv")
-    } else {
-        a.out.clone().unwrap_or_else(|| a.scenario.join("beacons.calibrated.csv"))
-    };
+    let dest = destination(a)?;
     beaconloc_io::write_beacons(&dest, &updated).with_context(|| format!("writing {}", dest.display()))?;
     eprintln!("wrote {}", dest.display());
     if receivers.len() > 1 {
@@ -287,7 +307,8 @@ fn from_truth(a: &CalibrateArgs) -> Result<()> {
         for (n, (o, c)) in by {
             writeln!(text, "{n},{},{c}", beaconloc_io::format_f64(o))?;
         }
-        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+        crate::cmd::common::check_out_file(&p, &[&a.scenario], a.force.force || a.in_place)?;
+        beaconloc_io::safe::write_bytes_atomic(&p, text.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
         eprintln!("wrote {}", p.display());
     }
     if a.json {

@@ -28,6 +28,8 @@ pub struct ConvertArgs {
     /// method `amcl`), amcl_poses.csv to bag.
     #[arg(long, default_value = "/amcl_pose")]
     pub amcl_topic: String,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
 }
 
 impl ConvertArgs {
@@ -39,9 +41,7 @@ impl ConvertArgs {
 /// Runs `beaconloc convert`.
 pub fn run(a: ConvertArgs) -> Result<()> {
     if is_bag(&a.src) {
-        if a.dst.join("beacons.csv").exists() {
-            bail!("{} already holds a scenario (beacons.csv); choose an empty folder", a.dst.display());
-        }
+        crate::cmd::common::check_out_dir(&a.dst, &[&a.src], a.force.force)?;
         let (s, meta, amcl) = read_bag_with(&a.src, &a.bag, &a.topics(), Some(&a.amcl_topic))?;
         beaconloc_io::write_scenario(&a.dst, &s).with_context(|| format!("writing scenario {}", a.dst.display()))?;
         if !amcl.is_empty() {
@@ -70,6 +70,7 @@ pub fn run(a: ConvertArgs) -> Result<()> {
     if a.dst.extension().is_none_or(|e| e != "mcap") {
         return Err(usage(format!("{}: a scenario converts to an MCAP bag; name the output *.mcap", a.dst.display())));
     }
+    crate::cmd::common::check_out_file(&a.dst, &[&a.src], a.force.force)?;
     let (s, report) = beaconloc_io::read_scenario(&a.src).with_context(|| format!("reading scenario {}", a.src.display()))?;
     let text = report.to_string();
     if !text.trim().is_empty() {

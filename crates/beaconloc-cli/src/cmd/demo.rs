@@ -23,6 +23,8 @@ pub struct DemoArgs {
     /// Also write the scenario, poses.csv and the evaluation to this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
     /// Print the evaluation as JSON.
     #[arg(long)]
     pub json: bool,
@@ -46,6 +48,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     }
     let results = metrics::evaluate(&s.truth, &poses);
     if let Some(dir) = &a.out {
+        crate::cmd::common::check_out_dir(dir, &[], a.force.force)?;
         let from = simulate::Provenance { name: "thesis-lab", preset: Some("thesis-lab"), seed: a.seed, description: None };
         simulate::write(dir, &s, &lab, &truth, &from)?;
         let p = dir.join("poses.csv");

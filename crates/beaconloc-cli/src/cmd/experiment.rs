@@ -15,9 +15,12 @@ pub struct ExperimentArgs {
     /// filters (5.4), localization (5.5), kidnapped (5.6), or all.
     #[arg(value_parser = PossibleValuesParser::new(beaconloc_experiments::names()))]
     pub name: String,
-    /// Report folder (created; files in it are overwritten).
+    /// Report folder (created; one that holds files needs --force, and
+    /// then files of the same names in it are replaced).
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
     /// Seed of the simulations (and of the particle filter); the same seed
     /// gives byte-identical files.
     #[arg(long, default_value_t = 1)]
@@ -30,6 +33,7 @@ pub struct ExperimentArgs {
 
 /// Runs `beaconloc experiment`.
 pub fn run(a: ExperimentArgs) -> Result<()> {
+    crate::cmd::common::check_out_dir(&a.out, &[], a.force.force)?;
     let started = Instant::now();
     let mut t = Instant::now();
     let scale = if a.quick { beaconloc_experiments::Scale::Quick } else { beaconloc_experiments::Scale::Full };

@@ -32,16 +32,12 @@ pub struct ImportArgs {
     /// uji-ble-2018: the zone to import: lib, geo or all.
     #[arg(long, default_value = "all")]
     pub zone: String,
-    /// Overwrite scenario folders that already exist.
-    #[arg(long)]
-    pub force: bool,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
 }
 
-fn check_target(dir: &Path, force: bool) -> Result<()> {
-    if !force && dir.join("beacons.csv").exists() {
-        bail!("{} already holds a scenario (beacons.csv); pass --force to overwrite it", dir.display());
-    }
-    Ok(())
+fn check_target(dir: &Path, src: &Path, force: crate::cmd::common::ForceArg) -> Result<()> {
+    crate::cmd::common::check_out_dir(dir, &[src], force.force)
 }
 
 /// Runs `beaconloc import`.
@@ -60,7 +56,7 @@ fn import_uji(a: &ImportArgs) -> Result<()> {
     };
     for zone in zones {
         let dir = a.out.join(zone.code());
-        check_target(&dir, a.force)?;
+        check_target(&dir, &a.src, a.force)?;
         let (survey, report) = uji::import_zone(&a.src, zone).with_context(|| format!("importing zone {}", zone.code()))?;
         uji::write_survey(&dir, &survey).with_context(|| format!("writing {}", dir.display()))?;
         let meta = beaconloc_io::ScenarioMeta {
@@ -105,7 +101,7 @@ fn import_danis(a: &ImportArgs) -> Result<()> {
     let receivers = danis::read_receivers(&a.src)?;
     for name in tracks {
         let dir = a.out.join(&name);
-        check_target(&dir, a.force)?;
+        check_target(&dir, &a.src, a.force)?;
         let mut track = danis::import_track(&a.src, &name, &receivers)?;
         if let Some(g) = &grid {
             track.report.notes.push(format!(

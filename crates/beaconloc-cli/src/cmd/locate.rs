@@ -49,6 +49,8 @@ pub struct LocateArgs {
     /// SCENARIO may also be a bag (MCAP file, rosbag2 folder, ROS 1 .bag).
     #[command(flatten)]
     pub bag: BagArgs,
+    #[command(flatten)]
+    pub force: common::ForceArg,
 }
 
 /// Runs `beaconloc locate`.
@@ -59,6 +61,10 @@ pub fn run(a: LocateArgs) -> Result<()> {
     if let Some(map) = &a.map {
         common::attach_map(&mut configs, map)?;
     }
+    let out = a.out.clone().unwrap_or_else(|| common::default_poses_path(&a.scenario));
+    let map_input = a.map.clone().unwrap_or_default();
+    let radio_map_input = a.scenario.join(beaconloc_io::RADIOMAP_FILE);
+    common::check_out_file(&out, &[&a.scenario, &map_input, &radio_map_input], a.force.force)?;
     let s = match common::load_if_bag(&a.scenario, &a.bag)? {
         Some(s) => s,
         None => common::load(&a.scenario)?,
@@ -84,7 +90,6 @@ pub fn run(a: LocateArgs) -> Result<()> {
         }
     }
     let poses = common::run_all(&s, &a.method.0, &configs, &models)?;
-    let out = a.out.unwrap_or_else(|| common::default_poses_path(&a.scenario));
     beaconloc_io::write_poses(&out, &poses).with_context(|| format!("writing {}", out.display()))?;
     eprintln!("wrote {}: {} rows", out.display(), poses.len());
     Ok(())

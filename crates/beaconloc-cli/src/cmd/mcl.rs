@@ -46,6 +46,8 @@ pub struct MclArgs {
     /// `amcl`, or `amcl-ble` with --ble).
     #[arg(long, value_name = "POSES.csv")]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
     /// Fuse the BLE beacons: their RSSI likelihood weighs the laser
     /// particles too, and recovery draws from a BLE particle filter's
     /// posterior (which also re-seeds half the particles when laser and BLE
@@ -378,6 +380,8 @@ fn write_events(path: &Path, rows: &[UpdateRow]) -> Result<()> {
 pub fn run(a: MclArgs) -> Result<()> {
     // Settings first: a typo in a flag should not wait for a large folder to load.
     let cfg0 = fused_config(&a)?;
+    let map_input = a.map.clone().unwrap_or_default();
+    crate::cmd::common::check_out_file(&a.out, &[&a.scenario, &map_input], a.force.force)?;
     let initial = a.initial_pose.as_deref().map(parse_initial_pose).transpose()?;
     let motion = BookOdometry::new(a.odom_alpha.0).map_err(|e| usage(format!("--odom-alpha: {e}")))?;
     if let Some(r) = a.laser_max_range {

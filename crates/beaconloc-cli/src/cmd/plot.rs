@@ -26,6 +26,8 @@ pub struct PlotArgs {
     /// The figure; `.png` or `.svg` chooses the format [default: SCENARIO/plot.png].
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
 }
 
 /// Runs `beaconloc plot`.
@@ -45,7 +47,8 @@ pub fn run(a: PlotArgs) -> Result<()> {
         Some(meta) => meta.walls.iter().map(|w| (w[0], w[1], w[2], w[3])).collect(),
         None => Vec::new(),
     };
-    let out = a.out.unwrap_or_else(|| a.scenario.join("plot.png"));
+    let out = a.out.clone().unwrap_or_else(|| a.scenario.join("plot.png"));
+    crate::cmd::common::check_out_file(&out, &[&a.scenario], a.force.force)?;
     let plot = TrackPlot { scenario: &s, map: map.as_ref(), walls: &walls, poses: &poses };
     let summary = write_track_plot(&plot, &out).with_context(|| format!("plotting {}", out.display()))?;
     for m in &summary.methods {

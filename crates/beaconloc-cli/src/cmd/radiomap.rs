@@ -1,7 +1,7 @@
 //! `beaconloc radiomap`: learn a radio map (`build`) from a survey or from
 //! a recording with poses, and draw it (`plot`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
@@ -57,9 +57,8 @@ pub struct BuildArgs {
     /// (`x,y,beacon,rssi`), e.g. to inspect a self-survey.
     #[arg(long, value_name = "FILE")]
     pub survey_out: Option<PathBuf>,
-    /// Replace an existing output file.
-    #[arg(long)]
-    pub force: bool,
+    #[command(flatten)]
+    pub force: common::ForceArg,
     #[command(flatten)]
     pub tuning: Tuning,
 }
@@ -74,6 +73,8 @@ pub struct PlotArgs {
     /// Folder for the PNGs [default: SCENARIO/radiomap-plots].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub force: common::ForceArg,
 }
 
 /// Runs `beaconloc radiomap`.
@@ -81,27 +82,6 @@ pub fn run(a: RadioMapArgs) -> Result<()> {
     match a.command {
         RadioMapCommand::Build(b) => build(*b),
         RadioMapCommand::Plot(p) => plot(p),
-    }
-}
-
-/// The scenario's files a radio map must never replace.
-const INPUTS: [&str; 8] = ["beacons.csv", "rssi.csv", "odom.csv", "truth.csv", "calibration.csv", "fingerprints.csv", "amcl_poses.csv", "scans.csv"];
-
-/// Refuses to write `out` over one of the scenario's inputs, over anything
-/// that is not a regular file, or over an existing file without `force`.
-fn check_output(out: &Path, scenario: &Path, force: bool) -> Result<()> {
-    let canon = |p: &Path| std::fs::canonicalize(p).ok();
-    if let Some(o) = canon(out) {
-        for name in INPUTS {
-            if canon(&scenario.join(name)).as_ref() == Some(&o) {
-                bail!("{}: is the scenario's {name}, an input; choose another --out", out.display());
-            }
-        }
-    }
-    match std::fs::symlink_metadata(out) {
-        Ok(m) if !m.file_type().is_file() => bail!("{}: exists and is not a regular file; choose another --out", out.display()),
-        Ok(_) if !force => bail!("{}: exists; pass --force to replace it", out.display()),
-        _ => Ok(()),
     }
 }
 
@@ -182,9 +162,9 @@ fn build(a: BuildArgs) -> Result<()> {
     }
     let s = common::load(&a.scenario)?;
     let out = a.out.clone().unwrap_or_else(|| a.scenario.join(beaconloc_io::RADIOMAP_FILE));
-    check_output(&out, &a.scenario, a.force)?;
+    common::check_out_file(&out, &[&a.scenario], a.force.force)?;
     if let Some(so) = &a.survey_out {
-        check_output(so, &a.scenario, a.force)?;
+        common::check_out_file(so, &[&a.scenario], a.force.force)?;
     }
     let models = common::models_for(&s, a.tuning.models()?);
     let (points, what) = survey_points(&a, &s)?;
@@ -223,7 +203,8 @@ fn plot(a: PlotArgs) -> Result<()> {
     };
     let (pts, _) = survey::from_fingerprints(&s.fingerprints, s.beacons.len());
     let survey: Vec<beaconloc::Point2> = pts.iter().map(|p| p.at).collect();
-    let dir = a.out.unwrap_or_else(|| a.scenario.join("radiomap-plots"));
+    let dir = a.out.clone().unwrap_or_else(|| a.scenario.join("radiomap-plots"));
+    common::check_out_dir(&dir, &[&a.scenario], a.force.force)?;
     let files = write_heatmaps(&map, &Overlay { beacons: &s.beacons, walls: &walls, survey: &survey }, &dir).with_context(|| format!("drawing into {}", dir.display()))?;
     eprintln!("wrote {} heat maps under {}", files.len(), dir.display());
     Ok(())

@@ -55,9 +55,8 @@ pub struct RunArgs {
     /// poses.csv to write, a row per estimate, flushed as it comes.
     #[arg(long, default_value = "poses.csv")]
     pub out: PathBuf,
-    /// Overwrite --out if it exists.
-    #[arg(long)]
-    pub force: bool,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
     /// Live: seconds of data per wall-clock second. Only for a
     /// time-compressed replay through a mocked BlueZ (tests): the localizer
     /// must see recorded time.
@@ -97,10 +96,8 @@ pub struct PoseSink {
 }
 
 impl PoseSink {
-    pub fn create(path: &Path, force: bool) -> Result<Self> {
-        if path.exists() && !force {
-            bail!("{} exists (use --force to overwrite)", path.display());
-        }
+    pub fn create(path: &Path, inputs: &[&Path], force: bool) -> Result<Self> {
+        crate::cmd::common::check_out_file(path, inputs, force)?;
         let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         let mut csv = BufWriter::new(f);
         writeln!(csv, "t,x,y,theta,method,var_x,var_y,cov_xy").with_context(|| format!("writing {}", path.display()))?;
@@ -325,7 +322,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             cfg.pf.radio_map = common::radio_map_for(dir, &a.radio_map, &s, &models, &cfg)?;
         }
         let mut loc = OnlineLocator::new(&s.beacons, &models, &s.fingerprints, method, &cfg, !s.odom.is_empty()).context("building the localizer")?;
-        let mut sink = PoseSink::create(&a.out, a.force)?;
+        let mut sink = PoseSink::create(&a.out, &[dir.as_path()], a.force.force)?;
         let (tx, mut rx) = mpsc::channel(1024);
         rt.block_on(async {
             let (_, r) = tokio::join!(replay_source(&s, speed, tx), drive(&mut loc, &mut rx, &mut sink));
@@ -343,13 +340,14 @@ pub fn run(a: RunArgs) -> Result<()> {
     let mut loc = OnlineLocator::new(&beacons, &models, &[], method, &cfg, false).context("building the localizer")?;
     let scan_cfg = a.scan.config(false)?;
     let map = BeaconMap::new(&beacons);
-    let mut sink = PoseSink::create(&a.out, a.force)?;
+    let mut sink = PoseSink::create(&a.out, &[path.as_path()], a.force.force)?;
     let ids: Vec<String> = beacons.iter().map(|b| b.id.0.clone()).collect();
     if ids.iter().any(|i| i.contains([',', '"', '\n'])) && a.save_rssi.is_some() {
         return Err(usage("--save-rssi: beacon ids with commas or quotes cannot be written plainly"));
     }
     let mut save = match &a.save_rssi {
         Some(p) => {
+            common::check_out_file(p, &[path.as_path(), a.out.as_path()], a.force.force)?;
             let mut w = BufWriter::new(File::create(p).with_context(|| format!("creating {}", p.display()))?);
             writeln!(w, "t,beacon,rssi").with_context(|| format!("writing {}", p.display()))?;
             Some(w)

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::builder::PossibleValuesParser;
 use clap::Args;
 
@@ -21,7 +21,7 @@ pub struct SimulateArgs {
     /// Simulator configuration file (YAML; see examples/sim-config.yaml).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Output scenario folder (created; an existing beacons.csv there is an error).
+    /// Output scenario folder (created; one that holds files needs --force).
     #[arg(long, required_unless_present = "list_presets")]
     pub out: Option<PathBuf>,
     /// Seed of the channel, the noise and the odometry.
@@ -30,6 +30,8 @@ pub struct SimulateArgs {
     /// Print the presets and exit.
     #[arg(long)]
     pub list_presets: bool,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
 }
 
 fn presets_help() -> String {
@@ -131,9 +133,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         }
         (Some(_), Some(_)) => return Err(usage("--preset and --config exclude each other")),
     };
-    if out.join("beacons.csv").exists() {
-        bail!("{} already holds a scenario (beacons.csv); choose another --out", out.display());
-    }
+    let config_input = a.config.clone().unwrap_or_default();
+    crate::cmd::common::check_out_dir(&out, &[&config_input], a.force.force)?;
     let (s, truth) = run_config(&cfg, a.seed)?;
     let from = Provenance { name: &name, preset: preset.as_deref(), seed: a.seed, description: description.as_deref() };
     write(&out, &s, &cfg, &truth, &from)?;

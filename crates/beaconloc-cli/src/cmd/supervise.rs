@@ -32,6 +32,8 @@ pub struct SuperviseArgs {
     /// Write the re-initializations here (t,x,y,theta,var_x,var_y,cov_xy,var_theta,distance,disagreed_s,...).
     #[arg(long, value_name = "initialpose.csv")]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub force: crate::cmd::common::ForceArg,
     /// Mahalanobis gate over (x, y), with both covariances summed (3: chi-square 2 dof, 98.9 %).
     #[arg(long, default_value_t = 3.0)]
     pub gate: f64,
@@ -93,6 +95,10 @@ pub fn run(a: SuperviseArgs) -> Result<()> {
         ..SupervisorConfig::default()
     };
     let mut sup = Supervisor::new(config).map_err(|e| usage(e.to_string()))?;
+    if let Some(out) = &a.out {
+        let truth_input = a.truth.clone().unwrap_or_default();
+        crate::cmd::common::check_out_file(out, &[&a.amcl, &a.ble, &truth_input], a.force.force)?;
+    }
     let truth = match &a.truth {
         Some(dir) => {
             let s = common::load(dir)?;

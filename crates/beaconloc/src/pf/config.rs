@@ -4,6 +4,17 @@ use super::{RecoveryAverages, ResamplerKind};
 use crate::error::{non_negative, Result};
 use crate::Error;
 
+/// The most particles a filter may have: 1e7, about a gigabyte with the
+/// resampling buffers ([`BYTES_PER_PARTICLE`] each). `--particles 1e9`
+/// must be an error that says so, not a machine swapping until the kernel
+/// kills it.
+pub const MAX_PARTICLES: usize = 10_000_000;
+
+/// Memory per particle, bytes, counted generously: the state (x, y,
+/// heading, weight), its resampling copy, the cumulative weights and the
+/// likelihood scratch, all f64.
+pub const BYTES_PER_PARTICLE: usize = 96;
+
 /// The filter's parameters.
 ///
 /// Requires (checked by [`PfConfig::validate`]): `n_particles >= 1`,
@@ -55,6 +66,14 @@ impl PfConfig {
     pub fn validate(&self) -> Result<()> {
         if self.n_particles == 0 {
             return Err(Error::InvalidParameter { name: "n_particles", value: "0".into(), why: "must be >= 1" });
+        }
+        if self.n_particles > MAX_PARTICLES {
+            let gb = (self.n_particles as f64) * BYTES_PER_PARTICLE as f64 / 1e9;
+            return Err(Error::InvalidParameter {
+                name: "n_particles",
+                value: format!("{} (about {gb:.1} GB of memory)", self.n_particles),
+                why: "must be <= 10000000 (about 1 GB)",
+            });
         }
         let frac = non_negative("resample_neff_frac", self.resample_neff_frac)?;
         if frac > 1.0 {

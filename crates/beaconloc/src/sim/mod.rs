@@ -176,6 +176,16 @@ impl SimConfig {
                 why: "every position must lie within 100 km of the origin",
             });
         }
+        if let Some(l) = &self.laser {
+            let values = self.expected_duration_s() * l.rate_hz * l.spec.n_beams as f64;
+            if values > MAX_LASER_VALUES {
+                return Err(Error::InvalidParameter {
+                    name: "laser",
+                    value: format!("about {values:.3e} ranges ({:.1} GB)", values * 8.0 / 1e9),
+                    why: "the simulation's laser would generate more than 1e8 ranges: check its rate_hz and n_beams",
+                });
+            }
+        }
         let rows = self.expected_rows()?;
         if rows > MAX_ROWS {
             return Err(Error::InvalidParameter {
@@ -192,16 +202,7 @@ impl SimConfig {
     /// speeds, times the rates.
     pub fn expected_rows(&self) -> Result<f64> {
         let r = &self.route;
-        let mut dur = r.dwell_s * (r.points.len() + 1) as f64;
-        let mut at = r.start.position();
-        for p in &r.points {
-            // A turn is at most half a revolution.
-            dur += at.distance(p) / r.speed_mps + std::f64::consts::PI / r.turn_rate_rps;
-            at = *p;
-        }
-        for k in &r.kidnaps {
-            dur += k.to.position().distance(&at) / r.speed_mps + std::f64::consts::PI / r.turn_rate_rps;
-        }
+        let dur = self.expected_duration_s();
         let per_s = r.truth_rate_hz + r.odom_rate_hz + self.beacons.len() as f64 / self.radio.adv_interval_s;
         let survey = self.calibration_distances_m.len() as f64 * self.calibration_samples as f64 * self.beacons.len() as f64;
         let grid = match self.fingerprint_spacing_m {
@@ -212,6 +213,23 @@ impl SimConfig {
             None => 0.0,
         };
         Ok(dur * per_s + survey + grid)
+    }
+
+    /// About how long the route takes, s: its legs over the speed, a half
+    /// turn at each point, the dwells.
+    pub fn expected_duration_s(&self) -> f64 {
+        let r = &self.route;
+        let mut dur = r.dwell_s * (r.points.len() + 1) as f64;
+        let mut at = r.start.position();
+        for p in &r.points {
+            // A turn is at most half a revolution.
+            dur += at.distance(p) / r.speed_mps + std::f64::consts::PI / r.turn_rate_rps;
+            at = *p;
+        }
+        for k in &r.kidnaps {
+            dur += k.to.position().distance(&at) / r.speed_mps + std::f64::consts::PI / r.turn_rate_rps;
+        }
+        dur
     }
 
     /// The occupancy grid of the floor plan over `area` plus a 0.5 m margin,
@@ -238,6 +256,11 @@ pub use crate::MAX_COORD_M;
 /// together) one simulation may generate: a typo in a configuration (a
 /// speed of 1e-9 m/s) must give an error, not exhaust the memory.
 pub const MAX_ROWS: f64 = 5e7;
+
+/// The most laser ranges (sweeps times beams) one simulation may generate:
+/// 1e8, 0.8 GB of f64 (a day of a 10 Hz, 682-beam URG-04LX is 5.9e8: long
+/// runs go without the laser, or at a lower rate).
+pub const MAX_LASER_VALUES: f64 = 1e8;
 
 /// What the simulator also knows beside the scenario: for reports.
 #[derive(Debug, Clone, PartialEq)]

@@ -36,6 +36,10 @@ pub struct LaserSpec {
     pub mount: Pose2,
 }
 
+/// The most beams one sweep may have (a 0.1 degree lidar has 3600): a
+/// sweep of a billion beams is a typo, and would be 8 GB.
+pub const MAX_SPEC_BEAMS: usize = 65_536;
+
 impl LaserSpec {
     /// The Hokuyo URG-04LX-UG01 at the robot's centre, facing forward: 240
     /// degrees in 682 steps of 360/1024 degrees, 0.02-4.0 m (the thesis's
@@ -56,6 +60,13 @@ impl LaserSpec {
     pub fn validate(&self) -> Result<()> {
         if self.n_beams == 0 {
             return Err(Error::InvalidParameter { name: "n_beams", value: "0".into(), why: "must be >= 1" });
+        }
+        if self.n_beams > MAX_SPEC_BEAMS {
+            return Err(Error::InvalidParameter {
+                name: "n_beams",
+                value: self.n_beams.to_string(),
+                why: "must be <= 65536 (a 0.1 degree lidar has 3600)",
+            });
         }
         finite("angle_min_rad", self.angle_min_rad)?;
         positive("angle_increment_rad", self.angle_increment_rad)?;

@@ -5,6 +5,7 @@
 //! ([`BagArgs`]) in their own files.
 
 mod bag;
+pub mod output;
 mod tuning;
 
 use std::path::Path;
@@ -22,6 +23,7 @@ use beaconloc::{PathLossModel, PoseEstimate, Scenario};
 use crate::progress::Bar;
 
 pub use bag::{default_poses_path, load_if_bag, read_bag_with, BagArgs};
+pub use output::{check_out_dir, check_out_file, ForceArg};
 pub use tuning::Tuning;
 
 /// A mistake in the command line (exit code 2), as opposed to bad data.
