@@ -199,3 +199,21 @@ fn calibrate_in_place_keeps_a_backup() {
     }
     assert_eq!(std::fs::read(e.join("beacons.csv.bak")).unwrap(), before);
 }
+
+#[test]
+fn absurd_but_finite_flags_are_usage_errors_not_silent_nonsense() {
+    // A period of 1e-300 s used to run to exit 0 with one estimate and
+    // 1.8e19 skipped ticks.
+    let d = tempfile::tempdir().unwrap();
+    for (flag, value, says) in [
+        ("--period", "1e-300", "`period_s` = 1e-300: must be within [0.001, 3600] s"),
+        ("--period", "1e300", "`period_s` = 1e300"),
+        ("--sigma-db", "1e308", "`sigma_db` = 1e308"),
+        ("--walk-sigma", "1e308", "`random_walk_sigma_m` = 1e308"),
+        ("--receiver-z", "1e308", "`receiver_z_m` = 1e308"),
+    ] {
+        let o = within(bin().arg("locate").arg(example()).args(["--method", "pf", flag, value, "--out"]).arg(d.path().join("p.csv")), Duration::from_secs(60));
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{flag} {value}: {}", stderr(&o));
+    }
+}

@@ -29,7 +29,9 @@ fn range() -> impl Strategy<Value = f64> {
 
 fn scan(with_mount: bool) -> impl Strategy<Value = LaserScan> {
     (
-        finite(),
+        // Times of one run: the reader refuses a file spanning more than
+        // `beaconloc_io::time::MAX_SPAN_S`.
+        finite().prop_filter("a time of one run", |t| t.abs() <= 1e6),
         finite(),
         prop_oneof![1e-6..1.0f64, proptest::num::f64::POSITIVE],
         0.0..1.0f64,

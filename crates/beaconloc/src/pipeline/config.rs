@@ -370,6 +370,15 @@ impl LocateConfig {
         positive("period_s", self.period_s)?;
         positive("sigma_db", self.sigma_db)?;
         positive("random_walk_sigma_m", self.pf.random_walk_sigma_m)?;
+        // Finite but absurd values ran to exit 0 with nothing useful (a
+        // period of 1e-300 s: 1.8e19 ticks skipped and one estimate).
+        within("period_s", self.period_s, PERIOD_RANGE_S, "must be within [0.001, 3600] s")?;
+        within("max_age_s", self.max_age_s, (1e-3, 86_400.0), "must be within [0.001, 86400] s")?;
+        within("sigma_db", self.sigma_db, (1e-3, 100.0), "must be within [0.001, 100] dB")?;
+        within("random_walk_sigma_m", self.pf.random_walk_sigma_m, (1e-6, 100.0), "must be within [1e-6, 100] m per sqrt(s)")?;
+        if let Some(z) = self.receiver_z_m {
+            within("receiver_z_m", z, (-crate::MAX_COORD_M, crate::MAX_COORD_M), "must be within 100000 m")?;
+        }
         self.filter.validate()?;
         self.trilat.validate()?;
         self.pf.core.validate()?;
@@ -394,6 +403,18 @@ impl LocateConfig {
             return Err(Error::InvalidParameter { name: "radio_map_budget", value: self.pf.radio_map_budget.to_string(), why: "must be in (0, 1e6] beacons" });
         }
         Ok(())
+    }
+}
+
+/// The tick period `period_s` may have, s: a millisecond to an hour.
+pub const PERIOD_RANGE_S: (f64, f64) = (1e-3, 3600.0);
+
+fn within(name: &'static str, v: f64, (lo, hi): (f64, f64), why: &'static str) -> Result<()> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        let value = if v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-4) { format!("{v:e}") } else { v.to_string() };
+        Err(Error::InvalidParameter { name, value, why })
     }
 }
 

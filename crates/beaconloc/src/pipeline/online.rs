@@ -187,11 +187,13 @@ impl OnlineLocator {
 
     /// Feeds one RSSI sample (`beacon` indexes [`Self::beacons`]). Ticks due
     /// strictly before the sample's time are processed first, their
-    /// estimates appended to `out`. An unknown index, a non-finite time or
-    /// RSSI, or a sample older than its beacon's last one is dropped and
-    /// counted.
+    /// estimates appended to `out`. An unknown index, a non-finite time, an
+    /// RSSI outside [`crate::RSSI_RANGE_DBM`] (what no BLE controller
+    /// reports: +81 dBm, 1e308), or a sample older than its beacon's last
+    /// one is dropped and counted.
     pub fn push_rssi(&mut self, s: RssiSample, out: &mut Vec<PoseEstimate>) {
-        if s.beacon >= self.beacons.len() || !s.t_s.is_finite() || !s.rssi_dbm.is_finite() {
+        let (lo, hi) = crate::RSSI_RANGE_DBM;
+        if s.beacon >= self.beacons.len() || !s.t_s.is_finite() || !(lo..=hi).contains(&s.rssi_dbm) {
             self.stats.dropped_samples += 1;
             return;
         }
@@ -602,7 +604,11 @@ mod tests {
             loc.push_rssi(RssiSample { t_s: 5.0, beacon: 0, rssi_dbm: f64::NEG_INFINITY }, &mut out);
             // Older than beacon 0's last sample: time went backwards.
             loc.push_rssi(RssiSample { t_s: 0.0, beacon: 0, rssi_dbm: -60.0 }, &mut out);
-            assert_eq!(loc.stats().dropped_samples, 5, "{method}");
+            // Readings no BLE controller reports.
+            let last = s.rssi[199].t_s;
+            loc.push_rssi(RssiSample { t_s: last, beacon: 1, rssi_dbm: 81.0 }, &mut out);
+            loc.push_rssi(RssiSample { t_s: last, beacon: 1, rssi_dbm: 1e308 }, &mut out);
+            assert_eq!(loc.stats().dropped_samples, 7, "{method}");
             loc.advance(f64::NAN, &mut out);
             assert_eq!(out.len(), n, "{method}: garbage produced estimates");
             assert!(out.iter().all(|p| p.x_m.is_finite() && p.y_m.is_finite()));
