@@ -110,6 +110,22 @@ impl Bag {
         Bag::open_with(path, ReadOptions::default())
     }
 
+    /// An MCAP file's bytes as a bag (what [`Bag::open_with`] does with a
+    /// `.mcap` file, for callers that hold the bytes: tests, fuzzing);
+    /// `name` labels it in errors.
+    pub fn from_mcap_bytes(bytes: &[u8], name: &Path, opts: ReadOptions) -> Result<Bag> {
+        let mut bag = Bag {
+            path: name.to_path_buf(),
+            format: BagFormat::Mcap,
+            messages: Vec::new(),
+            attachments: Vec::new(),
+            skipped_encoding: BTreeMap::new(),
+        };
+        read_mcap_bytes(bytes, name, &mut bag, opts)?;
+        bag.messages.sort_by_key(|m| m.log_time_ns);
+        Ok(bag)
+    }
+
     /// [`Bag::open`] with `opts` (whether to check MCAP CRCs).
     pub fn open_with(path: &Path, opts: ReadOptions) -> Result<Bag> {
         let mut bag = Bag {
@@ -254,6 +270,19 @@ fn rosbag2_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// Whether an attachment record's body holds its header (two times, two
+/// length-prefixed strings, the data length) and the CRC after it: the
+/// mcap crate (0.26) slices `body[header..len - 4]` without checking and
+/// panics on a shorter one (found by the `mcap` fuzz target).
+fn attachment_fits(body: &[u8]) -> bool {
+    let u32_at = |at: usize| body.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+    let Some(name_len) = u32_at(16) else { return false };
+    let Some(media_at) = 20usize.checked_add(name_len) else { return false };
+    let Some(media_len) = u32_at(media_at) else { return false };
+    let header = media_at.checked_add(4).and_then(|x| x.checked_add(media_len)).and_then(|x| x.checked_add(8));
+    header.and_then(|h| h.checked_add(4)).is_some_and(|need| body.len() >= need)
+}
+
 /// The largest MCAP record (or chunk, compressed or not) read, bytes. A
 /// writer's chunks are a few MiB; a length field with a flipped bit is
 /// exabytes, and must be an error, not an allocation.
@@ -278,8 +307,13 @@ impl Default for ReadOptions {
 /// every length (by [`MAX_MCAP_RECORD_BYTES`]) before it allocates and checks
 /// the CRCs; an error names the byte offset the reader had reached.
 fn read_mcap(path: &Path, bag: &mut Bag, opts: ReadOptions) -> Result<()> {
-    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let buf = std::fs::read(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
+    read_mcap_bytes(&buf, path, bag, opts)
+}
+
+/// [`read_mcap`] on bytes in memory; `path` names them in errors.
+fn read_mcap_bytes(buf: &[u8], path: &Path, bag: &mut Bag, opts: ReadOptions) -> Result<()> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let limit = MAX_MCAP_RECORD_BYTES.min(buf.len().saturating_mul(64).max(1 << 20));
     let options = LinearReaderOptions::default()
         .with_prevalidate_chunk_crcs(opts.check_crc)
@@ -299,6 +333,12 @@ fn read_mcap(path: &Path, bag: &mut Bag, opts: ReadOptions) -> Result<()> {
                 reader.insert(n).copy_from_slice(&buf[fed..fed + n]);
                 reader.notify_read(n);
                 fed += n;
+            }
+            LinearReadEvent::Record { opcode, data } if opcode == mcap::records::op::ATTACHMENT && !attachment_fits(data) => {
+                return Err(BagError::Format {
+                    path: path.to_path_buf(),
+                    reason: format!("an attachment record at or before byte {fed} is shorter than its own header and CRC"),
+                });
             }
             LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data).map_err(|e| at(fed, e))? {
                 mcap::records::Record::Schema { header, .. } => {

@@ -53,7 +53,7 @@ pub use map::{read_danis_occ, read_map, read_scenario_map, write_map, MAP_FILE};
 pub use radiomap::{read_radiomap, read_scenario_radiomap, write_radiomap, RADIOMAP_FILE};
 pub use meta::{read_meta, write_meta, ScenarioMeta, META_FILE};
 pub use read::{
-    read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_truth,
+    read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_scenario_bytes, read_truth,
 };
 pub use report::LoadReport;
 pub use scans::{read_scans, read_scenario_amcl_poses, write_scans, AMCL_POSES_FILE, SCANS_FILE};

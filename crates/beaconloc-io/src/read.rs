@@ -733,6 +733,36 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
     Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans }, report))
 }
 
+/// [`read_scenario`] on files held in memory: `files` maps file names of
+/// the format (`beacons.csv`, `rssi.csv`, ..., `scans.csv`) to their
+/// bytes; errors name them under `memory/`. The same readers and checks
+/// as for a folder (for tests and fuzzing).
+pub fn read_scenario_bytes(files: &[(&str, &[u8])]) -> Result<(Scenario, LoadReport)> {
+    let get = |n: &str| files.iter().find(|(name, _)| *name == n).map(|(_, b)| *b);
+    let path = |n: &str| Path::new("memory").join(n);
+    let mut report = LoadReport::default();
+    let beacons = beacons_from(
+        &path(BEACONS),
+        get(BEACONS).ok_or_else(|| IoError::MissingFile { path: path(BEACONS), needed_for: "beacon ids and positions".into() })?,
+        &mut report,
+    )?;
+    let rssi = get(RSSI).map(|b| rssi_from(&path(RSSI), b, &beacons, &mut report)).transpose()?.unwrap_or_default();
+    let odom = get(ODOM).map(|b| odom_from(&path(ODOM), b, &mut report)).transpose()?.unwrap_or_default();
+    let truth = get(TRUTH).map(|b| truth_from(&path(TRUTH), b, &mut report)).transpose()?.unwrap_or_default();
+    let calibration = get(CALIBRATION).map(|b| calibration_from(&path(CALIBRATION), b, &beacons, &mut report)).transpose()?.unwrap_or_default();
+    let fingerprints = get(FINGERPRINTS).map(|b| fingerprints_from(&path(FINGERPRINTS), b, &beacons, &mut report)).transpose()?.unwrap_or_default();
+    let scans_name = crate::scans::SCANS_FILE;
+    let scans = get(scans_name).map(|b| crate::scans::scenario_scans(&path(scans_name), b, &mut report)).transpose()?.unwrap_or_default();
+    let spans = [
+        (RSSI, span(rssi.iter().map(|s| s.t_s))),
+        (ODOM, span(odom.iter().map(|s| s.t_s))),
+        (TRUTH, span(truth.iter().map(|s| s.t_s))),
+        (scans_name, span(scans.iter().map(|s| s.t_s))),
+    ];
+    check_one_clock(Path::new("memory"), &spans)?;
+    Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans }, report))
+}
+
 /// First and last of `times` (`None`: empty).
 fn span(times: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     times.fold(None, |acc, t| Some(acc.map_or((t, t), |(lo, hi): (f64, f64)| (lo.min(t), hi.max(t)))))
