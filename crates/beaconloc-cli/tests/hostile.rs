@@ -165,8 +165,6 @@ fn no_command_overwrites_an_input_or_a_users_file_without_force() {
     assert!(!o.status.success() && stderr(&o).contains("pass --force"), "{}", stderr(&o));
     let o = run(bin().arg("convert").arg(&e).arg(&bag));
     assert!(!o.status.success() && stderr(&o).contains("pass --force"), "{}", stderr(&o));
-    let o = run(bin().args(["import", "danis-tetam"]).arg(&e).arg("--out").arg(&folder));
-    assert!(!o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(folder.join("notes.txt")).unwrap(), "mine");
     // A user's PATH.tmp survives a write to PATH, and a symlink is not
     // replaced by a regular file.

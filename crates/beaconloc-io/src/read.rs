@@ -689,40 +689,41 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
         }
         Ok(file.map(|f| (path, f)))
     };
-    let rssi_file = optional(RSSI)?;
-    let odom_file = optional(ODOM)?;
-    let truth_file = optional(TRUTH)?;
-    let calibration_file = optional(CALIBRATION)?;
-    let fingerprints_file = optional(FINGERPRINTS)?;
-    // An addition to format version 1 that few folders have: its absence
-    // is not news, so it is not listed in `files_absent`.
     let scans_path = dir.join(crate::scans::SCANS_FILE);
-    let scans_file = open_optional(&scans_path)?.map(|f| (scans_path, f));
+    let files = Inputs {
+        rssi: optional(RSSI)?,
+        odom: optional(ODOM)?,
+        truth: optional(TRUTH)?,
+        calibration: optional(CALIBRATION)?,
+        fingerprints: optional(FINGERPRINTS)?,
+        // An addition to format version 1 that few folders have: its
+        // absence is not news, so it is not listed in `files_absent`.
+        scans: open_optional(&scans_path)?.map(|f| (scans_path, f)),
+    };
+    assemble(dir, beacons, files, report)
+}
 
-    let rssi = match rssi_file {
-        Some((p, f)) => rssi_from(&p, f, &beacons, &mut report)?,
-        None => Vec::new(),
-    };
-    let odom = match odom_file {
-        Some((p, f)) => odom_from(&p, f, &mut report)?,
-        None => Vec::new(),
-    };
-    let truth = match truth_file {
-        Some((p, f)) => truth_from(&p, f, &mut report)?,
-        None => Vec::new(),
-    };
-    let calibration = match calibration_file {
-        Some((p, f)) => calibration_from(&p, f, &beacons, &mut report)?,
-        None => Vec::new(),
-    };
-    let fingerprints = match fingerprints_file {
-        Some((p, f)) => fingerprints_from(&p, f, &beacons, &mut report)?,
-        None => Vec::new(),
-    };
-    let scans = match scans_file {
-        Some((p, f)) => crate::scans::scenario_scans(&p, f, &mut report)?,
-        None => Vec::new(),
-    };
+/// The optional files of a scenario, each with the path its errors name.
+struct Inputs<R> {
+    rssi: Option<(PathBuf, R)>,
+    odom: Option<(PathBuf, R)>,
+    truth: Option<(PathBuf, R)>,
+    calibration: Option<(PathBuf, R)>,
+    fingerprints: Option<(PathBuf, R)>,
+    scans: Option<(PathBuf, R)>,
+}
+
+/// Reads every given file of `files` against `beacons` and checks the
+/// series share a clock: what [`read_scenario`] and
+/// [`read_scenario_bytes`] share.
+fn assemble<R: Read>(dir: &Path, beacons: Vec<Beacon>, files: Inputs<R>, mut report: LoadReport) -> Result<(Scenario, LoadReport)> {
+    let r = &mut report;
+    let rssi = files.rssi.map(|(p, f)| rssi_from(&p, f, &beacons, r)).transpose()?.unwrap_or_default();
+    let odom = files.odom.map(|(p, f)| odom_from(&p, f, r)).transpose()?.unwrap_or_default();
+    let truth = files.truth.map(|(p, f)| truth_from(&p, f, r)).transpose()?.unwrap_or_default();
+    let calibration = files.calibration.map(|(p, f)| calibration_from(&p, f, &beacons, r)).transpose()?.unwrap_or_default();
+    let fingerprints = files.fingerprints.map(|(p, f)| fingerprints_from(&p, f, &beacons, r)).transpose()?.unwrap_or_default();
+    let scans = files.scans.map(|(p, f)| crate::scans::scenario_scans(&p, f, r)).transpose()?.unwrap_or_default();
     let spans = [
         (RSSI, span(rssi.iter().map(|s| s.t_s))),
         (ODOM, span(odom.iter().map(|s| s.t_s))),
@@ -738,29 +739,21 @@ pub fn read_scenario(dir: &Path) -> Result<(Scenario, LoadReport)> {
 /// bytes; errors name them under `memory/`. The same readers and checks
 /// as for a folder (for tests and fuzzing).
 pub fn read_scenario_bytes(files: &[(&str, &[u8])]) -> Result<(Scenario, LoadReport)> {
-    let get = |n: &str| files.iter().find(|(name, _)| *name == n).map(|(_, b)| *b);
-    let path = |n: &str| Path::new("memory").join(n);
+    let dir = Path::new("memory");
+    let get = |n: &str| files.iter().find(|(name, _)| *name == n).map(|(_, b)| (dir.join(n), *b));
     let mut report = LoadReport::default();
-    let beacons = beacons_from(
-        &path(BEACONS),
-        get(BEACONS).ok_or_else(|| IoError::MissingFile { path: path(BEACONS), needed_for: "beacon ids and positions".into() })?,
-        &mut report,
-    )?;
-    let rssi = get(RSSI).map(|b| rssi_from(&path(RSSI), b, &beacons, &mut report)).transpose()?.unwrap_or_default();
-    let odom = get(ODOM).map(|b| odom_from(&path(ODOM), b, &mut report)).transpose()?.unwrap_or_default();
-    let truth = get(TRUTH).map(|b| truth_from(&path(TRUTH), b, &mut report)).transpose()?.unwrap_or_default();
-    let calibration = get(CALIBRATION).map(|b| calibration_from(&path(CALIBRATION), b, &beacons, &mut report)).transpose()?.unwrap_or_default();
-    let fingerprints = get(FINGERPRINTS).map(|b| fingerprints_from(&path(FINGERPRINTS), b, &beacons, &mut report)).transpose()?.unwrap_or_default();
-    let scans_name = crate::scans::SCANS_FILE;
-    let scans = get(scans_name).map(|b| crate::scans::scenario_scans(&path(scans_name), b, &mut report)).transpose()?.unwrap_or_default();
-    let spans = [
-        (RSSI, span(rssi.iter().map(|s| s.t_s))),
-        (ODOM, span(odom.iter().map(|s| s.t_s))),
-        (TRUTH, span(truth.iter().map(|s| s.t_s))),
-        (scans_name, span(scans.iter().map(|s| s.t_s))),
-    ];
-    check_one_clock(Path::new("memory"), &spans)?;
-    Ok((Scenario { beacons, rssi, odom, truth, calibration, fingerprints, scans }, report))
+    let (beacons_path, beacons_bytes) =
+        get(BEACONS).ok_or_else(|| IoError::MissingFile { path: dir.join(BEACONS), needed_for: "beacon ids and positions".into() })?;
+    let beacons = beacons_from(&beacons_path, beacons_bytes, &mut report)?;
+    let inputs = Inputs {
+        rssi: get(RSSI),
+        odom: get(ODOM),
+        truth: get(TRUTH),
+        calibration: get(CALIBRATION),
+        fingerprints: get(FINGERPRINTS),
+        scans: get(crate::scans::SCANS_FILE),
+    };
+    assemble(dir, beacons, inputs, report)
 }
 
 /// First and last of `times` (`None`: empty).

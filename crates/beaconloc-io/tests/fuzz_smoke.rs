@@ -6,10 +6,10 @@
 
 use std::path::Path;
 
-use beaconloc_io::{parse_sim_config, read_scenario_bytes};
 use rand::{Rng, SeedableRng};
 
-const BEACONS: &[u8] = b"id,x,y,rssi_at_1m,path_loss_exponent\nA,0,0,-60,2\nB,5,0,-61,2.1\nC,0,4,-59,2.2\n";
+#[path = "../fuzz/checks.rs"]
+mod checks;
 
 fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
@@ -44,19 +44,12 @@ fn mutate(seed: &[u8], rng: &mut impl Rng) -> Vec<u8> {
 #[test]
 fn mutated_scenario_files_read_within_bounds_or_are_errors() {
     let mut rng = rand::rngs::StdRng::seed_from_u64(15);
-    let (lo, hi) = beaconloc::RSSI_RANGE_DBM;
     let mut read = 0;
-    for name in ["beacons.csv", "rssi.csv", "odom.csv", "truth.csv", "calibration.csv", "fingerprints.csv"] {
-        let seed = if name == "beacons.csv" { BEACONS.to_vec() } else { head(name, 40) };
+    let example = root().join("examples/example-scenario");
+    for name in checks::FILES.into_iter().filter(|n| *n == "beacons.csv" || example.join(n).exists()) {
+        let seed = if name == "beacons.csv" { checks::BEACONS.to_vec() } else { head(name, 40) };
         for _ in 0..500 {
-            let data = mutate(&seed, &mut rng);
-            let files: Vec<(&str, &[u8])> = if name == "beacons.csv" { vec![(name, &data)] } else { vec![("beacons.csv", BEACONS), (name, &data)] };
-            if let Ok((s, _)) = read_scenario_bytes(&files) {
-                read += 1;
-                assert!(s.rssi.iter().all(|r| r.t_s.is_finite() && (lo..=hi).contains(&r.rssi_dbm)), "{name}");
-                assert!(s.truth.iter().all(|t| t.x_m.abs() <= beaconloc::MAX_COORD_M), "{name}");
-                assert!(s.beacons.iter().all(|b| b.position.x.abs() <= beaconloc::MAX_COORD_M), "{name}");
-            }
+            read += usize::from(checks::scenario_file(name, &mutate(&seed, &mut rng)));
         }
     }
     assert!(read > 100, "the mutations should leave many files readable: {read}");
@@ -67,11 +60,6 @@ fn mutated_simulator_configs_validate_or_are_errors() {
     let seed = std::fs::read(root().join("examples/sim-config.yaml")).unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(16);
     for _ in 0..1000 {
-        let data = mutate(&seed, &mut rng);
-        if let Ok(text) = std::str::from_utf8(&data) {
-            if let Ok(f) = parse_sim_config(text, Path::new("smoke.yaml")) {
-                assert!(f.config.validate().is_ok());
-            }
-        }
+        checks::sim_config(&mutate(&seed, &mut rng));
     }
 }

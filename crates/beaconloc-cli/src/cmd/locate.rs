@@ -1,7 +1,7 @@
 //! `beaconloc locate`: poses from a scenario folder (or a bag), every
 //! method and filter asked for, into one poses.csv.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -62,9 +62,9 @@ pub fn run(a: LocateArgs) -> Result<()> {
         common::attach_map(&mut configs, map)?;
     }
     let out = a.out.clone().unwrap_or_else(|| common::default_poses_path(&a.scenario));
-    let map_input = a.map.clone().unwrap_or_default();
     let radio_map_input = a.scenario.join(beaconloc_io::RADIOMAP_FILE);
-    common::check_out_file(&out, &[&a.scenario, &map_input, &radio_map_input], a.force.force)?;
+    let inputs: Vec<&Path> = [Some(a.scenario.as_path()), a.map.as_deref(), Some(radio_map_input.as_path())].into_iter().flatten().collect();
+    common::check_out_file(&out, &inputs, a.force.force)?;
     let s = match common::load_if_bag(&a.scenario, &a.bag)? {
         Some(s) => s,
         None => common::load(&a.scenario)?,

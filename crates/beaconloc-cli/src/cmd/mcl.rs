@@ -380,8 +380,8 @@ fn write_events(path: &Path, rows: &[UpdateRow]) -> Result<()> {
 pub fn run(a: MclArgs) -> Result<()> {
     // Settings first: a typo in a flag should not wait for a large folder to load.
     let cfg0 = fused_config(&a)?;
-    let map_input = a.map.clone().unwrap_or_default();
-    crate::cmd::common::check_out_file(&a.out, &[&a.scenario, &map_input], a.force.force)?;
+    let inputs: Vec<&Path> = [Some(a.scenario.as_path()), a.map.as_deref()].into_iter().flatten().collect();
+    crate::cmd::common::check_out_file(&a.out, &inputs, a.force.force)?;
     let initial = a.initial_pose.as_deref().map(parse_initial_pose).transpose()?;
     let motion = BookOdometry::new(a.odom_alpha.0).map_err(|e| usage(format!("--odom-alpha: {e}")))?;
     if let Some(r) = a.laser_max_range {

@@ -133,8 +133,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         }
         (Some(_), Some(_)) => return Err(usage("--preset and --config exclude each other")),
     };
-    let config_input = a.config.clone().unwrap_or_default();
-    crate::cmd::common::check_out_dir(&out, &[&config_input], a.force.force)?;
+    let inputs: Vec<&std::path::Path> = a.config.as_deref().into_iter().collect();
+    crate::cmd::common::check_out_dir(&out, &inputs, a.force.force)?;
     let (s, truth) = run_config(&cfg, a.seed)?;
     let from = Provenance { name: &name, preset: preset.as_deref(), seed: a.seed, description: description.as_deref() };
     write(&out, &s, &cfg, &truth, &from)?;

@@ -96,8 +96,8 @@ pub fn run(a: SuperviseArgs) -> Result<()> {
     };
     let mut sup = Supervisor::new(config).map_err(|e| usage(e.to_string()))?;
     if let Some(out) = &a.out {
-        let truth_input = a.truth.clone().unwrap_or_default();
-        crate::cmd::common::check_out_file(out, &[&a.amcl, &a.ble, &truth_input], a.force.force)?;
+        let inputs: Vec<&std::path::Path> = [Some(a.amcl.as_path()), Some(a.ble.as_path()), a.truth.as_deref()].into_iter().flatten().collect();
+        crate::cmd::common::check_out_file(out, &inputs, a.force.force)?;
     }
     let truth = match &a.truth {
         Some(dir) => {

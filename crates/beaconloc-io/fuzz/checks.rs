@@ -1,0 +1,37 @@
+//! What the fuzz targets check, shared with the ordinary test suite
+//! (`tests/fuzz_smoke.rs` includes this file): one definition, run by
+//! libFuzzer for millions of inputs and by `cargo test` for thousands.
+
+use std::path::Path;
+
+use beaconloc_io::{parse_sim_config, read_scenario_bytes};
+
+/// The beacons the other scenario files are read against.
+pub const BEACONS: &[u8] = b"id,x,y,rssi_at_1m,path_loss_exponent\nA,0,0,-60,2\nB,5,0,-61,2.1\nC,0,4,-59,2.2\n";
+
+/// The scenario files the checks feed.
+pub const FILES: [&str; 7] = ["beacons.csv", "rssi.csv", "odom.csv", "truth.csv", "calibration.csv", "fingerprints.csv", "scans.csv"];
+
+/// `data` as the scenario file `name` (beside [`BEACONS`], or as
+/// beacons.csv itself): an error or a scenario within the format's bounds,
+/// never a panic. Returns whether it read.
+pub fn scenario_file(name: &str, data: &[u8]) -> bool {
+    let files: Vec<(&str, &[u8])> = if name == "beacons.csv" { vec![(name, data)] } else { vec![("beacons.csv", BEACONS), (name, data)] };
+    let Ok((s, _)) = read_scenario_bytes(&files) else { return false };
+    let (lo, hi) = beaconloc::RSSI_RANGE_DBM;
+    let near = |v: f64| v.abs() <= beaconloc::MAX_COORD_M;
+    assert!(s.rssi.iter().all(|r| r.t_s.is_finite() && (lo..=hi).contains(&r.rssi_dbm)), "{name}");
+    assert!(s.truth.iter().all(|t| near(t.x_m) && near(t.y_m)), "{name}");
+    assert!(s.beacons.iter().all(|b| near(b.position.x) && near(b.position.y)), "{name}");
+    true
+}
+
+/// Text as a simulator configuration: an error or a configuration that
+/// validates, never a panic.
+pub fn sim_config(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        if let Ok(f) = parse_sim_config(text, Path::new("fuzz.yaml")) {
+            assert!(f.config.validate().is_ok());
+        }
+    }
+}
