@@ -33,6 +33,7 @@ pub mod laser;
 pub mod msg;
 pub mod read;
 pub mod ros1;
+pub mod ros1_bag;
 pub mod write;
 
 pub use error::{BagError, Result};

@@ -11,7 +11,8 @@
 //!   and `messages`, rusqlite with SQLite bundled), `.mcap` files as above.
 //!   A lone `.db3` file is read too.
 //! - ROS 1 bags, format 2.0 (wiki.ros.org/Bags/Format/2.0): records,
-//!   connections and chunks (none, bz2, lz4), with the `rosbag` crate.
+//!   connections and chunks (none, bz2, lz4), with this crate's own reader
+//!   (`ros1_bag`: bounded, fuzzed; why not the `rosbag` crate is said there).
 //!
 //! Messages come out sorted by log (receive) time, stably.
 
@@ -126,6 +127,14 @@ impl Bag {
         Ok(bag)
     }
 
+    /// A ROS 1 bag file's bytes as a bag (what [`Bag::open`] does with a
+    /// `.bag` file); `name` labels it in errors.
+    pub fn from_ros1_bytes(bytes: &[u8], name: &Path) -> Result<Bag> {
+        let mut messages = crate::ros1_bag::read_ros1_bytes(bytes).map_err(|reason| BagError::Ros1Bag { path: name.to_path_buf(), reason })?;
+        messages.sort_by_key(|m| m.log_time_ns);
+        Ok(Bag { path: name.to_path_buf(), format: BagFormat::Ros1, messages, attachments: Vec::new(), skipped_encoding: BTreeMap::new() })
+    }
+
     /// [`Bag::open`] with `opts` (whether to check MCAP CRCs).
     pub fn open_with(path: &Path, opts: ReadOptions) -> Result<Bag> {
         let mut bag = Bag {
@@ -225,29 +234,53 @@ fn read_head(path: &Path) -> Result<Vec<u8>> {
     Ok(head)
 }
 
+/// Most storage files a rosbag2 metadata.yaml may name (a recorder splits
+/// a bag every few hundred MiB; this is over a petabyte of them).
+pub const MAX_ROSBAG2_FILES: usize = 1 << 20;
+
+/// The largest rosbag2 metadata.yaml read, bytes (a recorder's is a few KiB).
+pub const MAX_METADATA_BYTES: u64 = 64 << 20;
+
+/// The storage file names in a rosbag2 `metadata.yaml` (`text`, read from
+/// `meta`): `rosbag2_bagfile_information.relative_file_paths`, each a
+/// relative path inside the bag folder (an absolute path or one through
+/// `..` is refused: a bag names its own files, nothing else on the disk).
+pub fn rosbag2_file_names(text: &str, meta: &Path) -> Result<Vec<String>> {
+    let bad = |reason: String| BagError::Format { path: meta.to_path_buf(), reason };
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(text).map_err(|e| bad(format!("not YAML: {e}")))?;
+    let files = v
+        .get("rosbag2_bagfile_information")
+        .and_then(|i| i.get("relative_file_paths"))
+        .and_then(|p| p.as_sequence())
+        .ok_or_else(|| bad("no rosbag2_bagfile_information.relative_file_paths".into()))?;
+    if files.len() > MAX_ROSBAG2_FILES {
+        return Err(bad(format!("relative_file_paths names {} files, more than {MAX_ROSBAG2_FILES}", files.len())));
+    }
+    let mut out = Vec::with_capacity(files.len());
+    for f in files {
+        let name = f.as_str().ok_or_else(|| bad("relative_file_paths holds a non-string".into()))?;
+        let inside = !name.is_empty() && Path::new(name).components().all(|c| matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir));
+        if !inside {
+            return Err(bad(format!("relative_file_paths names `{name}`, which is not a file inside the bag folder")));
+        }
+        out.push(name.to_string());
+    }
+    Ok(out)
+}
+
 /// The storage files of a rosbag2 folder: metadata.yaml's
 /// `relative_file_paths` when present, else every `.db3` / `.mcap` file.
 fn rosbag2_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let meta = dir.join("metadata.yaml");
     if meta.exists() {
+        let size = std::fs::metadata(&meta).map_err(|source| BagError::Io { path: meta.clone(), source })?.len();
+        if size > MAX_METADATA_BYTES {
+            return Err(BagError::Format { path: meta, reason: format!("{size} bytes, more than a metadata.yaml may be ({MAX_METADATA_BYTES})") });
+        }
         let text = std::fs::read_to_string(&meta).map_err(|source| BagError::Io { path: meta.clone(), source })?;
-        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(&text)
-            .map_err(|e| BagError::Format { path: meta.clone(), reason: format!("not YAML: {e}") })?;
-        let files = v
-            .get("rosbag2_bagfile_information")
-            .and_then(|i| i.get("relative_file_paths"))
-            .and_then(|p| p.as_sequence())
-            .ok_or_else(|| BagError::Format {
-                path: meta.clone(),
-                reason: "no rosbag2_bagfile_information.relative_file_paths".into(),
-            })?;
         let mut out = Vec::new();
-        for f in files {
-            let name = f.as_str().ok_or_else(|| BagError::Format {
-                path: meta.clone(),
-                reason: "relative_file_paths holds a non-string".into(),
-            })?;
-            let p = dir.join(name);
+        for name in rosbag2_file_names(&text, &meta)? {
+            let p = dir.join(&name);
             if !p.exists() {
                 return Err(BagError::Format { path: meta.clone(), reason: format!("names {name}, which is missing") });
             }
@@ -418,44 +451,10 @@ fn read_sqlite(path: &Path, bag: &mut Bag) -> Result<()> {
 }
 
 fn read_ros1(path: &Path, bag: &mut Bag) -> Result<()> {
-    let err = |reason: String| BagError::Ros1Bag { path: path.to_path_buf(), reason };
-    // The rosbag crate asserts on a few malformed index fields; a corrupt
-    // file must be an error naming it, not a crash.
-    let result = std::panic::catch_unwind(|| -> std::result::Result<Vec<BagMessage>, String> {
-        use rosbag::{ChunkRecord, MessageRecord, RosBag};
-        let rb = RosBag::new(path).map_err(|e| e.to_string())?;
-        let mut conns: BTreeMap<u32, (String, String)> = BTreeMap::new();
-        let mut out = Vec::new();
-        for rec in rb.chunk_records() {
-            let ChunkRecord::Chunk(chunk) = rec.map_err(|e| e.to_string())? else { continue };
-            for msg in chunk.messages() {
-                match msg.map_err(|e| e.to_string())? {
-                    MessageRecord::Connection(c) => {
-                        conns.insert(c.id, (c.topic.to_string(), normalize_type_name(c.tp)));
-                    }
-                    MessageRecord::MessageData(d) => {
-                        let (topic, ty) = conns.get(&d.conn_id).ok_or_else(|| format!("message of unknown connection {}", d.conn_id))?;
-                        out.push(BagMessage {
-                            topic: topic.clone(),
-                            type_name: ty.clone(),
-                            encoding: Encoding::Ros1,
-                            log_time_ns: d.time,
-                            data: d.data.to_vec(),
-                        });
-                    }
-                }
-            }
-        }
-        Ok(out)
-    });
-    match result {
-        Ok(Ok(msgs)) => {
-            bag.messages.extend(msgs);
-            Ok(())
-        }
-        Ok(Err(e)) => Err(err(e)),
-        Err(_) => Err(err("malformed file (the reader stopped on an inconsistent record)".into())),
-    }
+    let bytes = std::fs::read(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
+    let msgs = crate::ros1_bag::read_ros1_bytes(&bytes).map_err(|reason| BagError::Ros1Bag { path: path.to_path_buf(), reason })?;
+    bag.messages.extend(msgs);
+    Ok(())
 }
 
 /// Decodes every message on `topic` as `T`, with its index on the topic.

@@ -57,3 +57,45 @@ fn the_fuzzers_findings_and_thousands_of_mutations_are_errors_not_panics() {
         }
     }
 }
+
+/// The seed files of a fuzz target (`fuzz/seeds/NAME`, written by the
+/// `rosbags` peer), sorted by name.
+fn seeds(name: &str) -> Vec<Vec<u8>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/seeds").join(name);
+    let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    paths.sort();
+    paths.iter().map(|p| std::fs::read(p).unwrap()).collect()
+}
+
+#[test]
+fn ros1_bags_by_the_peer_read_and_their_mutations_are_errors_not_panics() {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(151);
+    for seed in seeds("ros1") {
+        let bag = Bag::from_ros1_bytes(&seed, Path::new("seed.bag")).unwrap();
+        assert!(bag.messages.len() > 100, "{} messages", bag.messages.len());
+        for _ in 0..700 {
+            checks::ros1(&mutate(&seed, &mut rng));
+        }
+        // Every cut of the file is an error or a shorter bag, never a panic.
+        for n in (0..seed.len()).step_by(97) {
+            checks::ros1(&seed[..n]);
+        }
+    }
+}
+
+#[test]
+fn rosbag2_metadata_mutations_are_errors_or_names_inside_the_folder() {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(152);
+    for seed in seeds("rosbag2_metadata") {
+        let text = String::from_utf8(seed.clone()).unwrap();
+        assert_eq!(beaconloc_bag::read::rosbag2_file_names(&text, Path::new("m.yaml")).unwrap().len(), 1);
+        for _ in 0..1000 {
+            checks::rosbag2_metadata(&mutate(&seed, &mut rng));
+        }
+    }
+    for bad in ["/etc/passwd", "../other/x.db3", "a/../../x.mcap", ""] {
+        let text = format!("rosbag2_bagfile_information:\n  relative_file_paths:\n  - '{bad}'\n");
+        let e = beaconloc_bag::read::rosbag2_file_names(&text, Path::new("m.yaml")).unwrap_err().to_string();
+        assert!(e.contains("not a file inside the bag folder"), "{bad}: {e}");
+    }
+}

@@ -35,3 +35,14 @@ pub fn sim_config(data: &[u8]) {
         }
     }
 }
+
+/// Bytes as a map: the YAML up to the first NUL byte, the image after it
+/// (`seeds/map` holds such pairs): an error or a grid within the bounds.
+pub fn map(data: &[u8]) {
+    let split = data.iter().position(|&b| b == 0).unwrap_or(data.len());
+    let (yaml, image) = (&data[..split], data.get(split + 1..).unwrap_or(&[]));
+    if let Ok(g) = beaconloc_io::read_map_bytes(yaml, image, Path::new("fuzz/map.yaml")) {
+        assert!((g.width() * g.height()) as u64 <= beaconloc_io::MAX_MAP_CELLS);
+        assert!(g.resolution_m().is_finite() && g.resolution_m() > 0.0);
+    }
+}

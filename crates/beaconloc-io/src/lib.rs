@@ -49,7 +49,7 @@ pub mod time;
 mod write;
 
 pub use error::IoError;
-pub use map::{read_danis_occ, read_map, read_scenario_map, write_map, MAP_FILE};
+pub use map::{read_danis_occ, read_map, read_map_bytes, read_scenario_map, write_map, MAP_FILE, MAX_MAP_CELLS};
 pub use radiomap::{read_radiomap, read_scenario_radiomap, write_radiomap, RADIOMAP_FILE};
 pub use meta::{read_meta, write_meta, ScenarioMeta, META_FILE};
 pub use read::{

@@ -105,7 +105,45 @@ pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
         std::io::ErrorKind::NotFound => IoError::MissingFile { path: yaml_path.to_path_buf(), needed_for: "the occupancy grid".into() },
         _ => IoError::Io { path: yaml_path.to_path_buf(), source: e },
     })?;
-    let y: MapYaml = serde_yaml_ng::from_str(&text).map_err(|e| IoError::Yaml {
+    let spec = parse_map_yaml(&text, yaml_path)?;
+    let image_path: PathBuf = yaml_path.parent().unwrap_or(Path::new(".")).join(&spec.image);
+    let bytes = fs::read(&image_path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => {
+            IoError::MissingFile { path: image_path.clone(), needed_for: format!("the map image named in {}", yaml_path.display()) }
+        }
+        _ => IoError::Io { path: image_path.clone(), source: e },
+    })?;
+    grid_from_image(&spec, &bytes, yaml_path, &image_path)
+}
+
+/// [`read_map`] on bytes in memory: `yaml` as the file `yaml_path` and
+/// `image` as the image it names (whatever its name), with the same rules
+/// (for tests and fuzzing).
+pub fn read_map_bytes(yaml: &[u8], image: &[u8], yaml_path: &Path) -> Result<OccupancyGrid> {
+    let text = std::str::from_utf8(yaml).map_err(|e| yaml_err(yaml_path, format!("not UTF-8: {e}")))?;
+    let spec = parse_map_yaml(text, yaml_path)?;
+    let image_path = yaml_path.parent().unwrap_or(Path::new(".")).join(&spec.image);
+    grid_from_image(&spec, image, yaml_path, &image_path)
+}
+
+/// The most cells a map may have (a 500 m square at 5 cm, or 10 km at
+/// 1 m): the grid, the likelihood field and the image buffers are a few
+/// bytes a cell each.
+pub const MAX_MAP_CELLS: u64 = 100_000_000;
+
+/// A map YAML's settings, checked.
+struct MapSpec {
+    image: String,
+    resolution: f64,
+    origin: (f64, f64),
+    free: f64,
+    occ: f64,
+    negate: bool,
+    raw: bool,
+}
+
+fn parse_map_yaml(text: &str, yaml_path: &Path) -> Result<MapSpec> {
+    let y: MapYaml = serde_yaml_ng::from_str(text).map_err(|e| IoError::Yaml {
         path: yaml_path.to_path_buf(),
         line: e.location().map(|l| l.line() as u64),
         why: e.to_string(),
@@ -113,7 +151,7 @@ pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
     if !(y.resolution.is_finite() && y.resolution > 0.0) {
         return Err(yaml_err(yaml_path, format!("resolution {} must be a finite number > 0", y.resolution)));
     }
-    let (ox, oy) = match y.origin.as_slice() {
+    let origin = match y.origin.as_slice() {
         [x, y, yaw] if x.is_finite() && y.is_finite() && *yaw == 0.0 => (*x, *y),
         [_, _, yaw] if *yaw != 0.0 => {
             return Err(yaml_err(yaml_path, format!("origin yaw {yaw}: only unrotated maps (yaw 0) are supported")))
@@ -134,20 +172,30 @@ pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
         Some("raw") => true,
         Some(other) => return Err(yaml_err(yaml_path, format!("mode `{other}` (valid: trinary, scale, raw)"))),
     };
-    let image_path: PathBuf = yaml_path.parent().unwrap_or(Path::new(".")).join(&y.image);
-    let img = image::ImageReader::open(&image_path)
-        .map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => {
-                IoError::MissingFile { path: image_path.clone(), needed_for: format!("the map image named in {}", yaml_path.display()) }
-            }
-            _ => IoError::Io { path: image_path.clone(), source: e },
-        })?
-        .with_guessed_format()
-        .map_err(|e| IoError::Io { path: image_path.clone(), source: e })?
-        .decode()
-        .map_err(|e| image_err(&image_path, e))?;
+    Ok(MapSpec { image: y.image, resolution: y.resolution, origin, free, occ, negate, raw })
+}
+
+/// The grid of `spec` from the image's bytes (`image_path` names them in
+/// errors). The decoder is bounded: an image header claiming more than
+/// [`MAX_MAP_CELLS`] pixels is refused before its pixels are allocated.
+fn grid_from_image(spec: &MapSpec, bytes: &[u8], yaml_path: &Path, image_path: &Path) -> Result<OccupancyGrid> {
+    let (free, occ, negate, raw) = (spec.free, spec.occ, spec.negate, spec.raw);
+    let reader = || -> Result<image::ImageReader<std::io::Cursor<&[u8]>>> {
+        let mut r = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| IoError::Io { path: image_path.to_path_buf(), source: e })?;
+        let mut limits = image::Limits::default();
+        limits.max_alloc = Some(MAX_MAP_CELLS * 4);
+        r.limits(limits);
+        Ok(r)
+    };
+    let (w, h) = reader()?.into_dimensions().map_err(|e| image_err(image_path, e))?;
+    if w as u64 * h as u64 > MAX_MAP_CELLS {
+        return Err(image_err(image_path, format!("{w} x {h} pixels, more than a map may have ({MAX_MAP_CELLS} cells)")));
+    }
+    let img = reader()?.decode().map_err(|e| image_err(image_path, e))?;
     if !matches!(img.color(), image::ColorType::L8 | image::ColorType::La8 | image::ColorType::Rgb8 | image::ColorType::Rgba8) {
-        return Err(image_err(&image_path, format!("{:?} image: only 8 bits per channel are supported (convert it to 8-bit)", img.color())));
+        return Err(image_err(image_path, format!("{:?} image: only 8 bits per channel are supported (convert it to 8-bit)", img.color())));
     }
     let has_alpha = img.color().has_alpha();
     let channels = if img.color().has_color() { 3u32 } else { 1 };
@@ -184,7 +232,7 @@ pub fn read_map(yaml_path: &Path) -> Result<OccupancyGrid> {
         // Image row 0 is the top of the map; grid row 0 is the bottom.
         cells[(h - 1 - py as usize) * w + px as usize] = cell;
     }
-    OccupancyGrid::new(y.resolution, Point2::new(ox, oy), w, h, cells).map_err(|e| yaml_err(yaml_path, e.to_string()))
+    OccupancyGrid::new(spec.resolution, Point2::new(spec.origin.0, spec.origin.1), w, h, cells).map_err(|e| yaml_err(yaml_path, e.to_string()))
 }
 
 /// The occupancy grid of a scenario folder: `dir/map.yaml` (and the image

@@ -63,3 +63,24 @@ fn mutated_simulator_configs_validate_or_are_errors() {
         checks::sim_config(&mutate(&seed, &mut rng));
     }
 }
+
+#[test]
+fn mutated_maps_read_within_bounds_or_are_errors() {
+    let dir = root().join("crates/beaconloc-io/fuzz/seeds/map");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    paths.sort();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(17);
+    for p in paths {
+        let seed = std::fs::read(&p).unwrap();
+        let split = seed.iter().position(|&b| b == 0).unwrap();
+        let g = beaconloc_io::read_map_bytes(&seed[..split], &seed[split + 1..], Path::new("m/map.yaml")).unwrap();
+        assert!(g.width() >= 3, "{}", p.display());
+        for _ in 0..1000 {
+            checks::map(&mutate(&seed, &mut rng));
+        }
+    }
+    // A PGM header that claims a huge image is refused before allocation.
+    let yaml = b"image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n";
+    let e = beaconloc_io::read_map_bytes(yaml, b"P5\n100000 100000\n255\n\0\0", Path::new("m/map.yaml")).unwrap_err().to_string();
+    assert!(e.contains("more than a map may have"), "{e}");
+}
