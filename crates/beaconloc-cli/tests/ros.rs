@@ -77,9 +77,10 @@ fn bad_parameters_are_usage_errors_naming_them() {
     }
 }
 
-#[test]
-fn live_over_dds_with_cyclonedds() {
-    let Some(py) = python() else { return };
+/// Runs the DDS peer's live mode (`peer_args` before its operands) against
+/// the node with `params` (a ros__parameters body) and three beacons, in a
+/// loopback-only network namespace; the peer's JSON report.
+fn live_peer(py: &Path, peer_args: &[&str], params_body: &str) -> serde_json::Value {
     for tool in ["unshare", "ip"] {
         let found = Command::new("sh").args(["-c", &format!("command -v {tool}")]).output().is_ok_and(|o| o.status.success());
         assert!(found, "{tool} is needed for the network namespace (util-linux, iproute2)");
@@ -88,15 +89,16 @@ fn live_over_dds_with_cyclonedds() {
     let beacons = dir.path().join("beacons.csv");
     std::fs::write(&beacons, "id,x,y,rssi_at_1m,path_loss_exponent\nA,0,0,-59,2\nB,6,0,-59,2\nC,0,6,-59,2\n").unwrap();
     let params = dir.path().join("params.yaml");
-    std::fs::write(&params, "beacon_localization:\n  ros__parameters:\n    method: pf\n    filter: ab\n    group_id: 7\n").unwrap();
+    std::fs::write(&params, format!("beacon_localization:\n  ros__parameters:\n{params_body}")).unwrap();
     let cyclone = dir.path().join("cyclonedds.xml");
     std::fs::write(&cyclone, r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#).unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/dds_peer.py");
     // Only loopback in a fresh network namespace: nothing leaves the machine.
     let out = Command::new("unshare")
         .args(["-n", "sh", "-c", r#"ip link set lo up multicast on && ip route add 224.0.0.0/4 dev lo && exec "$0" "$@""#])
-        .arg(&py)
+        .arg(py)
         .arg(&script)
+        .args(peer_args)
         .arg(env!("CARGO_BIN_EXE_beaconloc"))
         .arg(&params)
         .arg(&beacons)
@@ -105,15 +107,26 @@ fn live_over_dds_with_cyclonedds() {
         .output()
         .unwrap();
     assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The numbers of the node's summary line holding `key`, in order.
+fn summary_numbers(log: &str, key: &str) -> Vec<usize> {
+    let line = log.lines().find(|l| l.contains(key)).unwrap_or_else(|| panic!("no `{key}` line in {log}"));
+    line.split(|c: char| !c.is_ascii_digit()).filter(|t| !t.is_empty()).map(|t| t.parse().unwrap()).collect()
+}
+
+#[test]
+fn live_over_dds_with_cyclonedds() {
+    let Some(py) = python() else { return };
+    let v = live_peer(&py, &[], "    method: pf\n    filter: ab\n    group_id: 7\n");
     let log = v["node_stderr"].as_str().unwrap();
     eprintln!("matched after {} s\n{log}", v["matched_after_s"]);
     assert_eq!(v["node_exit"], 0, "{log}");
     // 60 rounds of 3 known tags and 1 unknown, and 60 odometry messages, were
     // sent; the node reads best effort, so allow a few lost on a loaded machine
     // (here every one arrives: "received 240 location_tag (60 unknown ...), 60 odometry").
-    let line = log.lines().find(|l| l.contains("poses; received")).unwrap_or_else(|| panic!("no summary in {log}"));
-    let n: Vec<usize> = line.split(|c: char| !c.is_ascii_digit()).filter(|t| !t.is_empty()).map(|t| t.parse().unwrap()).collect();
+    let n = summary_numbers(log, "poses; received");
     // poses, tags, unknown, other group, odometry, unusable, dropped
     let (tags, unknown, odom) = (n[1], n[2], n[4]);
     assert!((228..=240).contains(&tags), "{log}");
@@ -162,6 +175,46 @@ fn live_over_dds_with_cyclonedds() {
         assert!((b[2].as_f64().unwrap() - range).abs() < 1e-9, "{b:?}");
         assert!(b[3].as_f64().unwrap() > 0.0);
     }
+}
+
+#[test]
+fn garbage_on_every_subscribed_topic_is_counted_and_never_stops_the_node() {
+    let Some(py) = python() else { return };
+    let v = live_peer(&py, &["--garbage"], "    method: pf\n    filter: ab\n    group_id: 7\n    supervise: true\n");
+    let log = v["node_stderr"].as_str().unwrap();
+    eprintln!("{log}");
+    assert_eq!(v["node_exit"], 0, "{log}");
+    let g = &v["garbage"];
+    for topic in ["location_tag", "odom", "amcl_pose"] {
+        assert!(g["matched"][topic].as_u64().unwrap() >= 1, "the garbage writer on {topic} never matched: {g}");
+    }
+    // skipped: bad stamps; undecodable (location_tag, odometry, amcl_pose)
+    let skipped = summary_numbers(log, "samples that did not decode");
+    let (bad_stamps, tag_bad, odom_bad, amcl_bad) = (skipped[0], skipped[2], skipped[3], skipped[4]);
+    let n = summary_numbers(log, "poses; received");
+    // poses, tags, unknown, other group, odometry, unusable, dropped
+    let (tags, odom, unusable, dropped) = (n[1] - 50, n[4] - 20, n[5], n[6]);
+    // The 50 advertisements and 20 odometry messages with absurd values
+    // (RSSI 81, +-1e308, NaN; nanoseconds 1.5e9; x = 1e308, zero quaternion)
+    // are each counted where they are refused.
+    assert_eq!(bad_stamps, 10, "{log}");
+    assert_eq!(unusable, 20, "{log}");
+    assert!(dropped >= 40, "{log}");
+    let sent = |t: &str| g["sent"][t].as_u64().unwrap() as usize;
+    // Every garbage sample is accounted for: it did not decode, or it decoded
+    // (into absurd values) and was received and checked like any other; the
+    // node reads best effort, so allow a few lost.
+    assert!(tag_bad > sent("location_tag") / 2, "{log}");
+    assert!(odom_bad > sent("odom") / 2 && amcl_bad > sent("amcl_pose") / 2, "{log}");
+    assert!(tag_bad + tags >= sent("location_tag") + 228 && tag_bad + tags <= sent("location_tag") + 240, "{log}");
+    assert!(odom_bad + odom >= sent("odom") + 57 && odom_bad + odom <= sent("odom") + 60, "{log}");
+    // The valid messages after the garbage still localize the robot at (2, 3).
+    let poses = v["poses"].as_array().unwrap();
+    assert!(poses.len() >= 4, "{} poses", poses.len());
+    let last = poses.last().unwrap();
+    let (x, y) = (last[3].as_f64().unwrap(), last[4].as_f64().unwrap());
+    assert!(((x - 2.0).powi(2) + (y - 3.0).powi(2)).sqrt() < 1.0, "last pose ({x}, {y}), robot at (2, 3)");
+    assert!(poses.iter().all(|p| p[3].as_f64().unwrap().is_finite() && p[4].as_f64().unwrap().is_finite()));
 }
 
 #[test]

@@ -75,15 +75,24 @@ pub struct NodeStats {
     pub bad_stamps: usize,
     /// Odometry messages received.
     pub odom: usize,
-    /// ... without a usable pose (zero quaternion, non-finite; skipped).
+    /// ... without a usable pose (zero quaternion, non-finite or beyond
+    /// [`beaconloc::MAX_COORD_M`]; skipped).
     pub bad_odom: usize,
     /// Poses estimated.
     pub poses: usize,
     /// `amcl_pose` messages received (supervisor on).
     pub amcl_poses: usize,
-    /// ... with a stamp that is not a finite time (skipped; other bad
-    /// values are counted by the supervisor).
+    /// ... with a stamp that is not a finite time or a position beyond
+    /// [`beaconloc::MAX_COORD_M`] (skipped; other bad values are counted
+    /// by the supervisor).
     pub bad_amcl_poses: usize,
+}
+
+/// A coordinate a robot can be at: finite and within
+/// [`beaconloc::MAX_COORD_M`] (1e308 is finite, and overflows the first
+/// difference taken of it).
+fn near(v: f64) -> bool {
+    v.abs() <= beaconloc::MAX_COORD_M
 }
 
 /// The node's state: the localizer and what the messages need.
@@ -204,7 +213,7 @@ impl NodeCore {
         self.stats.odom += 1;
         let p = m.pose.pose;
         match p.orientation.yaw() {
-            Some(theta) if p.position.x.is_finite() && p.position.y.is_finite() && m.header.stamp.nanosec < 1_000_000_000 => {
+            Some(theta) if near(p.position.x) && near(p.position.y) && m.header.stamp.nanosec < 1_000_000_000 => {
                 self.push_odom(OdomSample { t_s: m.header.stamp.as_secs_f64(), pose_in_odom: Pose2::new(p.position.x, p.position.y, theta) }, out)
             }
             _ => self.stats.bad_odom += 1,
@@ -239,11 +248,11 @@ impl NodeCore {
     pub fn push_amcl_pose(&mut self, m: &PoseWithCovarianceStamped) {
         let Some(sup) = self.supervisor.as_mut() else { return };
         self.stats.amcl_poses += 1;
-        if m.header.stamp.nanosec >= 1_000_000_000 {
+        let p = &m.pose.pose;
+        if m.header.stamp.nanosec >= 1_000_000_000 || !(near(p.position.x) && near(p.position.y)) {
             self.stats.bad_amcl_poses += 1;
             return;
         }
-        let p = &m.pose.pose;
         let c = &m.pose.covariance;
         sup.push_amcl_estimate(&PoseEstimate {
             t_s: m.header.stamp.as_secs_f64(),

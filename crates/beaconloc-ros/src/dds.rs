@@ -66,6 +66,42 @@ pub struct DdsNode {
 pub struct DdsInput {
     tag_in: Subscription<LocationTag>,
     odom_in: Subscription<Odometry>,
+    undecodable: Undecodable,
+}
+
+/// Samples that arrived but did not decode as their topic's type, per
+/// subscription (skipped; RustDDS moves past each one).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Undecodable {
+    /// On `location_tag`.
+    pub location_tag: usize,
+    /// On `odom`.
+    pub odom: usize,
+    /// On `amcl_pose` (supervisor on).
+    pub amcl_pose: usize,
+}
+
+/// Most samples taken from one subscription in one poll: a flood on one
+/// topic cannot starve the others or the clock.
+const MAX_TAKE_PER_POLL: usize = 10_000;
+
+/// Takes what `sub` holds (at most [`MAX_TAKE_PER_POLL`]) into `out`,
+/// counting samples that do not decode in `bad`.
+fn take_all<T: 'static + serde::de::DeserializeOwned>(sub: &Subscription<T>, out: &mut Vec<T>, bad: &mut usize) {
+    for _ in 0..MAX_TAKE_PER_POLL {
+        match sub.take() {
+            Ok(Some((m, _))) => out.push(m),
+            Ok(None) => break,
+            Err(_) => *bad += 1,
+        }
+    }
+}
+
+impl DdsInput {
+    /// The samples skipped so far because they did not decode.
+    pub fn undecodable(&self) -> Undecodable {
+        self.undecodable
+    }
 }
 
 impl DdsNode {
@@ -116,7 +152,7 @@ impl DdsNode {
         let (tag, input) = if live {
             let tag_in = subscription(&mut node, &topics.location_tag, best_effort(100))?;
             let odom_in = subscription(&mut node, &topics.odom, best_effort(50))?;
-            (None, Some(DdsInput { tag_in, odom_in }))
+            (None, Some(DdsInput { tag_in, odom_in, undecodable: Undecodable::default() }))
         } else {
             (Some(publisher(&mut node, &topics.location_tag, reliable(100, Durability::Volatile))?), None)
         };
@@ -134,7 +170,7 @@ impl DdsNode {
         let name = Name::parse(&topics.amcl_pose).map_err(dds(&topics.amcl_pose))?;
         let t = self.node.create_topic(&name, type_name::<PoseWithCovarianceStamped>(), &best_effort(10)).map_err(dds(&topics.amcl_pose))?;
         let sub = self.node.create_subscription::<PoseWithCovarianceStamped>(&t, None).map_err(dds(&topics.amcl_pose))?;
-        Ok(DdsAmcl { sub })
+        Ok(DdsAmcl { sub, undecodable: 0 })
     }
 
     /// Waits until `bl_pose` has at least one matched subscriber or
@@ -177,13 +213,9 @@ impl Sink for DdsNode {
 
 impl Source for DdsInput {
     fn poll(&mut self, tags: &mut Vec<LocationTag>, odom: &mut Vec<Odometry>) -> Result<()> {
-        // A sample that does not decode is RustDDS's to report and skip; it never stops the node.
-        while let Ok(Some((m, _))) = self.tag_in.take() {
-            tags.push(m);
-        }
-        while let Ok(Some((m, _))) = self.odom_in.take() {
-            odom.push(m);
-        }
+        // A sample that does not decode is counted and skipped; it never stops the node.
+        take_all(&self.tag_in, tags, &mut self.undecodable.location_tag);
+        take_all(&self.odom_in, odom, &mut self.undecodable.odom);
         Ok(())
     }
 }
@@ -191,14 +223,20 @@ impl Source for DdsInput {
 /// The `amcl_pose` subscription of a supervising node.
 pub struct DdsAmcl {
     sub: Subscription<PoseWithCovarianceStamped>,
+    undecodable: usize,
+}
+
+impl DdsAmcl {
+    /// The `amcl_pose` samples skipped so far because they did not decode.
+    pub fn undecodable(&self) -> usize {
+        self.undecodable
+    }
 }
 
 impl AmclSource for DdsAmcl {
     fn poll_amcl(&mut self, poses: &mut Vec<PoseWithCovarianceStamped>) -> Result<()> {
-        // As for the inputs: a sample that does not decode is skipped by RustDDS.
-        while let Ok(Some((m, _))) = self.sub.take() {
-            poses.push(m);
-        }
+        // As for the inputs: a sample that does not decode is counted and skipped.
+        take_all(&self.sub, poses, &mut self.undecodable);
         Ok(())
     }
 }

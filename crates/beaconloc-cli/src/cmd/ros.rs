@@ -266,7 +266,17 @@ pub fn run(a: RosArgs) -> Result<()> {
         (None, Some(inp)) => node.live(inp, &stop, duration)?,
         (None, None) => return Err(usage("live input needs DDS: drop --no-dds, or pass --replay")),
     }
+    let bad_stamps = node.core().stats().bad_stamps;
     summary(node);
+    let mut undecodable = input.as_ref().map(|i| i.undecodable()).unwrap_or_default();
+    undecodable.amcl_pose = amcl.as_ref().map_or(0, |a| a.undecodable());
+    eprintln!(
+        "skipped: {bad_stamps} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose)",
+        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose,
+        undecodable.location_tag,
+        undecodable.odom,
+        undecodable.amcl_pose
+    );
     t.close()
 }
 

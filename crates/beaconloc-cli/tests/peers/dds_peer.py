@@ -7,7 +7,10 @@ nav_msgs/Odometry and beaconloc_msgs/LocationTag for a robot parked at (2, 3)
 with the exact RSSI of the beacons' models, collects what the node publishes,
 and prints it as JSON.
 
-usage: dds_peer.py BEACONLOC PARAMS.yaml BEACONS.csv
+usage: dds_peer.py [--garbage] BEACONLOC PARAMS.yaml BEACONS.csv
+           (--garbage: first publish GARBAGE_PER_TOPIC samples of random bytes, under
+           the ROS type names, on location_tag, odom and amcl_pose, from a second
+           participant, then the valid messages; reports what was sent)
        dds_peer.py --replay BEACONLOC SCENARIO   (subscribe bl_pose while the node replays SCENARIO)
        dds_peer.py --supervise far|agree BEACONLOC SCENARIO PARAMS.yaml
            (stand in for nav2_amcl while the node replays SCENARIO with --supervise:
@@ -24,7 +27,7 @@ from dataclasses import dataclass, field
 
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint32
+from cyclonedds.idl.types import array, float64, int32, sequence, uint8, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
@@ -146,6 +149,26 @@ class BeaconDistances(IdlStruct, typename="beaconloc_msgs::msg::dds_::BeaconDist
     beacons: sequence[BeaconDistance]
 
 
+# Random bytes under each subscribed topic's ROS type name: what a broken or
+# hostile publisher sends. The CDR body is a length and the bytes; the node
+# decodes it as the real type (mostly an error, sometimes absurd values).
+@dataclass
+class GarbageTag(IdlStruct, typename="beaconloc_msgs::msg::dds_::LocationTag_"):
+    junk: sequence[uint8]
+
+
+@dataclass
+class GarbageOdometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    junk: sequence[uint8]
+
+
+@dataclass
+class GarbagePose(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovarianceStamped_"):
+    junk: sequence[uint8]
+
+
+GARBAGE_PER_TOPIC = 300
+
 XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
 RELIABLE = Policy.Reliability.Reliable(duration(seconds=1))
 BEACONS = {"A": (0.0, 0.0), "B": (6.0, 0.0), "C": (0.0, 6.0)}
@@ -218,11 +241,41 @@ def supervise(mode, exe, scenario, params):
                       "poses": [pwc(p) for p in poses], "initialposes": [pwc(p) for p in inits]}))
 
 
+def send_garbage(wq):
+    """GARBAGE_PER_TOPIC random samples on each subscribed topic, from a
+    participant of its own (its types clash with the valid ones by name)."""
+    import random
+    rng = random.Random(15)
+    gp = DomainParticipant(0)
+    writers = {
+        "location_tag": DataWriter(gp, Topic(gp, "rt/beacon_localization/location_tag", GarbageTag), qos=wq),
+        "odom": DataWriter(gp, Topic(gp, "rt/odom", GarbageOdometry), qos=wq),
+        "amcl_pose": DataWriter(gp, Topic(gp, "rt/amcl_pose", GarbagePose), qos=wq),
+    }
+    deadline = time.time() + 30
+    while time.time() < deadline and not all(w.get_matched_subscriptions() for w in writers.values()):
+        time.sleep(0.05)
+    matched = {name: len(w.get_matched_subscriptions()) for name, w in writers.items()}
+    sent = {name: 0 for name in writers}
+    for k in range(GARBAGE_PER_TOPIC):
+        for name, w in writers.items():
+            cls = {"location_tag": GarbageTag, "odom": GarbageOdometry, "amcl_pose": GarbagePose}[name]
+            n = rng.choice([0, 1, 3, 7, 8, 16, 40, 100, 400, rng.randrange(0, 2000)])
+            w.write(cls(junk=[rng.randrange(256) for _ in range(n)]))
+            sent[name] += 1
+        time.sleep(0.003)
+    time.sleep(0.5)
+    return {"matched": matched, "sent": sent, "participant": gp, "writers": writers}
+
+
 def main():
     if sys.argv[1] == "--replay":
         return replay(sys.argv[2], sys.argv[3])
     if sys.argv[1] == "--supervise":
         return supervise(*sys.argv[2:6])
+    garbage = sys.argv[1] == "--garbage"
+    if garbage:
+        sys.argv.pop(1)
     exe, params, beacons = sys.argv[1:4]
     node = subprocess.Popen([exe, "ros", "--params", params, "--beacons", beacons, "--duration", "30"],
                             stderr=subprocess.PIPE, text=True)
@@ -248,6 +301,29 @@ def main():
         node.kill()
         raise SystemExit("no DDS match with the node within 30 s: " + node.stderr.read())
     matched_after = 30 - (deadline - time.time())
+    junk = send_garbage(wq) if garbage else None
+    if garbage:
+        # Then messages of the right types with absurd values: RSSI a radio
+        # cannot report, a stamp past a second of nanoseconds, odometry at
+        # 1e308 m or with a zero quaternion.
+        now = time.time()
+        good = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
+        for rssi in [81.0, 1e308, float("nan"), -1e308]:
+            for _ in range(10):
+                tag_w.write(LocationTag(header=Header(stamp=good, frame_id="base_link"), tag_id="A", group_id=7, rssi=rssi))
+        for _ in range(10):
+            tag_w.write(LocationTag(header=Header(stamp=Time(sec=good.sec, nanosec=1_500_000_000), frame_id="base_link"),
+                                    tag_id="A", group_id=7, rssi=-60.0))
+        zero = [0.0] * 36
+        for x, qw in [(1e308, 1.0), (0.0, 0.0)]:
+            for _ in range(10):
+                odom_w.write(Odometry(header=Header(stamp=good, frame_id="odom"), child_frame_id="base_link",
+                                      pose=PoseWithCovariance(pose=Pose(position=Point(x=x, y=0.0, z=0.0),
+                                                                        orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=qw)), covariance=zero),
+                                      twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=zero)))
+                time.sleep(0.002)
+        junk["absurd"] = {"location_tag_rssi": 40, "location_tag_stamp": 10, "odom": 20}
+        time.sleep(0.3)
 
     sent_odom, sent_tags = [], []
     poses, dists, tfs, tf_static = [], [], [], []
@@ -305,6 +381,7 @@ def main():
         "tf_static": [tr(t) for m in tf_static for t in m.transforms],
         "robot": ROBOT,
         "beacons": BEACONS,
+        "garbage": {"matched": junk["matched"], "sent": junk["sent"], "absurd": junk["absurd"]} if junk else None,
     }))
 
 
