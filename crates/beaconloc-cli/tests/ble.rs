@@ -190,6 +190,52 @@ fn record_appends_rssi_and_raw_log_and_never_clobbers() {
 }
 
 #[test]
+fn record_killed_by_sigkill_loses_at_most_the_last_second_and_its_files_load() {
+    let Some(py) = tools_or_skip("record_killed_by_sigkill_loses_at_most_the_last_second_and_its_files_load") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let beacons = dir.path().join("beacons.csv");
+    std::fs::write(&beacons, "id,x,y\nC4:7C:8D:6A:12:01,0,0\nC4:7C:8D:6A:12:02,5,0\n").unwrap();
+    let mock = MockBluez::start(&py).unwrap();
+    mock.add_adapter("hci0").unwrap();
+    let a = mock.add_beacon("hci0", "C4:7C:8D:6A:12:01", 0, &tag(1)).unwrap();
+    let b = mock.add_beacon("hci0", "C4:7C:8D:6A:12:02", 0, &tag(2)).unwrap();
+    let mut run = Running::spawn(on_bus(bin().arg("record").arg(&rec).arg("--beacons").arg(&beacons).args(["--duration", "120"]), &mock));
+    run.wait_for("recording into", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(300));
+    // Advertisements for about 3.5 s, then SIGKILL (Child::kill) with no warning.
+    let rows: Vec<(String, i16)> = (0..5).flat_map(|k| [(a.clone(), -50 - k), (b.clone(), -70)]).collect();
+    for _ in 0..35 {
+        mock.advertise_many(&rows).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let t_kill = unix_now();
+    run.child.kill().unwrap();
+    run.child.wait().unwrap();
+    // The files load as they are, and hold all but at most the last second
+    // (flushed every second; half a second more for a loaded machine).
+    let (s, _) = beaconloc_io::read_scenario(&rec).unwrap();
+    let last = s.rssi.iter().map(|r| r.t_s).fold(f64::MIN, f64::max);
+    assert!(last >= t_kill - 1.5, "last row at {last}, killed at {t_kill}: {:.2} s lost", t_kill - last);
+    let log = std::fs::read_to_string(rec.join("advertisements.jsonl")).unwrap();
+    assert!(log.ends_with('\n'));
+    for l in log.lines() {
+        serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| panic!("{l}: {e}"));
+    }
+    let before = s.rssi.len();
+    assert!(before >= 200, "{before} rows");
+    // A new recording appends after the last whole line.
+    let mut run = Running::spawn(on_bus(bin().arg("record").arg(&rec).args(["--duration", "3"]), &mock));
+    run.wait_for("recording into", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(300));
+    mock.advertise_many(&rows).unwrap();
+    let (_, err) = run.finish(Duration::from_secs(30));
+    assert_eq!(number_before(&err, " rows appended"), 10, "{err}");
+    let (s, _) = beaconloc_io::read_scenario(&rec).unwrap();
+    assert_eq!(s.rssi.len(), before + 10);
+}
+
+#[test]
 fn run_replay_at_max_speed_gives_the_poses_of_locate() {
     let dir = tempfile::tempdir().unwrap();
     let scen = dir.path().join("lab");
