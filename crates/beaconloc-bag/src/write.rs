@@ -21,11 +21,43 @@ pub struct McapRecorder<W: Write + Seek> {
     schemas: HashMap<String, u16>,
     channels: HashMap<String, (u16, String)>,
     sequence: u32,
+    temp: TempFile,
+}
+
+/// The temporary file an atomic recorder writes (and a handle to sync it),
+/// removed unless renamed over its target by [`McapRecorder::finish`].
+#[derive(Default)]
+struct TempFile(Option<(PathBuf, File)>);
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if let Some((p, _)) = self.0.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
 }
 
 impl McapRecorder<BufWriter<File>> {
-    /// Creates (or truncates) `path`.
+    /// Writes `path` atomically: into an exclusively created temporary file
+    /// beside it ([`beaconloc_io::safe`]), renamed over `path` by
+    /// [`McapRecorder::finish`]; dropped unfinished, or failing, it leaves
+    /// `path` as it was. A `path` that exists and is not a regular file is
+    /// refused. For conversions, where a half-written bag is worth nothing.
     pub fn create(path: &Path) -> Result<Self> {
+        let (tmp, f) = beaconloc_io::safe::create_temp_beside(path)?;
+        let sync = f.try_clone().map_err(|source| BagError::Io { path: tmp.clone(), source });
+        let temp = TempFile(Some((tmp, sync?)));
+        let mut rec = McapRecorder::new(BufWriter::new(f), path)?;
+        rec.temp = temp;
+        Ok(rec)
+    }
+
+    /// Writes `path` in place (created, or truncated), so that a recording
+    /// killed before [`McapRecorder::finish`] is still readable from the
+    /// start. For live recordings; a `path` that exists and is not a
+    /// regular file is refused.
+    pub fn create_in_place(path: &Path) -> Result<Self> {
+        beaconloc_io::safe::ensure_replaceable(path)?;
         let f = File::create(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
         McapRecorder::new(BufWriter::new(f), path)
     }
@@ -40,7 +72,14 @@ impl<W: Write + Seek> McapRecorder<W> {
             .compression(Some(mcap::Compression::Zstd))
             .create(w)
             .map_err(|source| BagError::Mcap { path: path.to_path_buf(), source })?;
-        Ok(McapRecorder { writer, path: path.to_path_buf(), schemas: HashMap::new(), channels: HashMap::new(), sequence: 0 })
+        Ok(McapRecorder {
+            writer,
+            path: path.to_path_buf(),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            sequence: 0,
+            temp: TempFile::default(),
+        })
     }
 
     fn channel(&mut self, topic: &str, type_name: &str) -> Result<u16> {
@@ -96,10 +135,40 @@ impl<W: Write + Seek> McapRecorder<W> {
         self.writer.attach(&a).map_err(|source| BagError::Mcap { path: self.path.clone(), source })
     }
 
-    /// Writes the summary and index and flushes.
+    /// Writes the summary and index and flushes (a file of
+    /// [`McapRecorder::create`] is then synced and renamed over its target).
     pub fn finish(mut self) -> Result<()> {
         let path = self.path.clone();
         self.writer.finish().map_err(|source| BagError::Mcap { path: path.clone(), source })?;
-        self.writer.into_inner().flush().map_err(|source| BagError::Io { path, source })
+        self.writer.into_inner().flush().map_err(|source| BagError::Io { path: path.clone(), source })?;
+        if let Some((tmp, file)) = &self.temp.0 {
+            file.sync_all().map_err(|source| BagError::Io { path: tmp.clone(), source })?;
+            std::fs::rename(tmp, &path).map_err(|source| BagError::Io { path: path.clone(), source })?;
+            self.temp.0 = None;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::beaconloc_msgs::LocationTag;
+
+    #[test]
+    fn create_replaces_the_target_only_when_finished() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.mcap");
+        std::fs::write(&path, "the user's file").unwrap();
+        let mut rec = McapRecorder::create(&path).unwrap();
+        rec.write("/t", 1, &LocationTag::default()).unwrap();
+        drop(rec);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "the user's file", "an unfinished bag replaces nothing");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "and leaves no temporary file");
+        let mut rec = McapRecorder::create(&path).unwrap();
+        rec.write("/t", 1, &LocationTag::default()).unwrap();
+        rec.finish().unwrap();
+        assert_eq!(crate::read::Bag::open(&path).unwrap().messages.len(), 1);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 }

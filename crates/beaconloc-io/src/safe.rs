@@ -35,8 +35,9 @@ pub fn ensure_replaceable(path: &Path) -> Result<()> {
 }
 
 /// A new, exclusively created temporary file beside `path` (see the module
-/// docs), after checking `path` may be replaced.
-pub(crate) fn create_temp_beside(path: &Path) -> Result<(PathBuf, File)> {
+/// docs), after checking `path` may be replaced. The caller renames it over
+/// `path` when complete, or removes it.
+pub fn create_temp_beside(path: &Path) -> Result<(PathBuf, File)> {
     ensure_replaceable(path)?;
     let Some(name) = path.file_name() else { return Err(invalid(path, "not a file path")) };
     let pid = std::process::id();

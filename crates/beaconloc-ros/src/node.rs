@@ -196,7 +196,7 @@ pub struct McapSink {
 impl McapSink {
     /// Creates the file.
     pub fn create(path: &std::path::Path) -> Result<McapSink> {
-        Ok(McapSink { rec: beaconloc_bag::write::McapRecorder::create(path)? })
+        Ok(McapSink { rec: beaconloc_bag::write::McapRecorder::create_in_place(path)? })
     }
 
     /// Writes the index and closes the file.
