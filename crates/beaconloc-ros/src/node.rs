@@ -244,7 +244,10 @@ pub trait AmclSource {
 pub struct RunReport {
     /// Messages sent, per topic.
     pub sent: std::collections::BTreeMap<String, usize>,
-    /// The estimates, in order.
+    /// Estimates made.
+    pub pose_count: usize,
+    /// The estimates, in order, when [`Node::keeping_poses`] asked for
+    /// them (a node running for days keeps none: memory stays flat).
     pub poses: Vec<PoseEstimate>,
 }
 
@@ -256,13 +259,21 @@ pub struct Node<'a> {
     report: RunReport,
     amcl: Option<&'a mut dyn AmclSource>,
     amcl_buf: Vec<PoseWithCovarianceStamped>,
+    keep_poses: bool,
 }
 
 impl<'a> Node<'a> {
     /// A node publishing to `sinks`.
     pub fn new(core: NodeCore, sinks: Vec<&'a mut dyn Sink>) -> Node<'a> {
         let topics = TopicNames::new(core.settings());
-        Node { core, topics, sinks, report: RunReport::default(), amcl: None, amcl_buf: Vec::new() }
+        Node { core, topics, sinks, report: RunReport::default(), amcl: None, amcl_buf: Vec::new(), keep_poses: false }
+    }
+
+    /// Keeps every estimate in [`RunReport::poses`] (for tests and short
+    /// replays; off by default, so that a long run's memory stays flat).
+    pub fn keeping_poses(mut self) -> Node<'a> {
+        self.keep_poses = true;
+        self
     }
 
     /// Reads `amcl_pose` from `source` during the run, for the supervisor
@@ -332,7 +343,10 @@ impl<'a> Node<'a> {
             if let Some(init) = self.core.supervise(&e) {
                 self.send(Out::InitialPose(Box::new(init)))?;
             }
-            self.report.poses.push(e);
+            self.report.pose_count += 1;
+            if self.keep_poses {
+                self.report.poses.push(e);
+            }
         }
         Ok(())
     }

@@ -27,7 +27,7 @@ fn replay_gives_the_offline_poses() {
 
         let core = NodeCore::new(settings, &s, !s.odom.is_empty()).unwrap();
         let mut mem = MemorySink::default();
-        let mut node = Node::new(core, vec![&mut mem as &mut dyn Sink]);
+        let mut node = Node::new(core, vec![&mut mem as &mut dyn Sink]).keeping_poses();
         node.replay(&s, 0.0, &AtomicBool::new(false)).unwrap();
         let report = node.into_report();
         assert_eq!(report.poses, offline, "{method}");
@@ -62,7 +62,7 @@ fn pf_publishes_map_to_odom_consistent_with_the_pose() {
     let settings = NodeParams { particles: 300, ..NodeParams::default() }.validate().unwrap();
     let core = NodeCore::new(settings, &s, true).unwrap();
     let mut mem = MemorySink::default();
-    let mut node = Node::new(core, vec![&mut mem as &mut dyn Sink]);
+    let mut node = Node::new(core, vec![&mut mem as &mut dyn Sink]).keeping_poses();
     node.replay(&s, 0.0, &AtomicBool::new(false)).unwrap();
     // After each bl_pose comes its map -> odom; composed with the odometry
     // at the same stamp it must give the pose back.
@@ -137,7 +137,7 @@ fn publish_tf_false_leaves_map_to_odom_to_another_node() {
     let settings = NodeParams { particles: 200, publish_tf: false, ..NodeParams::default() }.validate().unwrap();
     let core = NodeCore::new(settings, &s, true).unwrap();
     let mut mem = MemorySink::default();
-    let mut node = Node::new(core, vec![&mut mem as &mut dyn Sink]);
+    let mut node = Node::new(core, vec![&mut mem as &mut dyn Sink]).keeping_poses();
     node.replay(&s, 0.0, &AtomicBool::new(false)).unwrap();
     let map_tf = mem.messages.iter().filter(|(_, o)| matches!(o, Out::Tf(t) if t.transforms[0].header.frame_id == "map")).count();
     let poses = mem.messages.iter().filter(|(_, o)| matches!(o, Out::Pose(_))).count();

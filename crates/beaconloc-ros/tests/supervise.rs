@@ -72,7 +72,7 @@ fn run(supervise: bool, offset_m: f64) -> (Seen, Option<SupervisorStats>) {
     let seen = Rc::new(RefCell::new(Seen::default()));
     let mut rec = Recorder(seen.clone());
     let mut amcl = FakeAmcl { seen: seen.clone(), offset_m, answered: 0 };
-    let mut node = Node::new(core, vec![&mut rec as &mut dyn Sink]).with_amcl_source(&mut amcl);
+    let mut node = Node::new(core, vec![&mut rec as &mut dyn Sink]).keeping_poses().with_amcl_source(&mut amcl);
     node.replay(&s, 0.0, &AtomicBool::new(false)).unwrap();
     let stats = node.core().supervisor().map(|s| s.stats().clone());
     drop(node);

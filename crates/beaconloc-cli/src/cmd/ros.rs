@@ -306,7 +306,7 @@ fn summary(node: Node<'_>) {
     let report = node.into_report();
     eprintln!(
         "{} poses; received {} location_tag ({} unknown beacons, {} other group), {} odometry ({} unusable); {} samples dropped by the localizer",
-        report.poses.len(),
+        report.pose_count,
         st.tags,
         st.unknown_tags,
         st.other_group,
