@@ -37,7 +37,7 @@ OFFICE_ROUTE.append((19.0, 5.0))
 def sim_config(hours):
     """The office preset with its route driven there and back for `hours`."""
     # One pass: about 67 m at 0.5 m/s and 22 dwells of 3 s, about 200 s.
-    passes = math.ceil(hours * 3600 / 270)
+    passes = math.ceil(hours * 3600 / 250)
     pts = []
     for k in range(passes):
         pts += OFFICE_ROUTE if k % 2 == 0 else list(reversed(OFFICE_ROUTE[:-1])) + [(1.0, 5.0)]

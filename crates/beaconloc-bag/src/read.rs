@@ -321,6 +321,11 @@ fn attachment_fits(body: &[u8]) -> bool {
 /// exabytes, and must be an error, not an allocation.
 pub const MAX_MCAP_RECORD_BYTES: usize = 1 << 30;
 
+/// Memory a bag takes per byte of its file, roughly: the file's bytes and
+/// its messages decompressed (zstd and lz4 chunks of ROS messages shrink
+/// two to three times).
+const BAG_MEMORY_FACTOR: u64 = 4;
+
 /// How much to trust a bag.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReadOptions {
@@ -340,6 +345,7 @@ impl Default for ReadOptions {
 /// every length (by [`MAX_MCAP_RECORD_BYTES`]) before it allocates and checks
 /// the CRCs; an error names the byte offset the reader had reached.
 fn read_mcap(path: &Path, bag: &mut Bag, opts: ReadOptions) -> Result<()> {
+    beaconloc_io::memory::check_fits(path, BAG_MEMORY_FACTOR, "a bag's messages")?;
     let buf = std::fs::read(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
     read_mcap_bytes(&buf, path, bag, opts)
 }
@@ -451,6 +457,7 @@ fn read_sqlite(path: &Path, bag: &mut Bag) -> Result<()> {
 }
 
 fn read_ros1(path: &Path, bag: &mut Bag) -> Result<()> {
+    beaconloc_io::memory::check_fits(path, BAG_MEMORY_FACTOR, "a bag's messages")?;
     let bytes = std::fs::read(path).map_err(|source| BagError::Io { path: path.to_path_buf(), source })?;
     let msgs = crate::ros1_bag::read_ros1_bytes(&bytes).map_err(|reason| BagError::Ros1Bag { path: path.to_path_buf(), reason })?;
     bag.messages.extend(msgs);

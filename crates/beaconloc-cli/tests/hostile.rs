@@ -102,6 +102,27 @@ fn a_billion_particles_is_an_error_that_says_the_memory_needed() {
 }
 
 #[test]
+fn files_larger_than_the_memory_are_refused_before_reading() {
+    let d = tempfile::tempdir().unwrap();
+    let e = d.path().join("E");
+    copy_example(&e);
+    // Sparse files of a terabyte: no disk used, a size no machine here holds.
+    std::fs::File::options().append(true).open(e.join("rssi.csv")).unwrap().set_len(1 << 40).unwrap();
+    let o = within(bin().arg("locate").arg(&e).args(["--out"]).arg(d.path().join("p.csv")), Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("rssi.csv") && err.contains("GB of memory") && err.contains("available"), "{err}");
+    let bag = d.path().join("big.mcap");
+    let f = std::fs::File::create(&bag).unwrap();
+    std::io::Write::write_all(&mut &f, b"\x89MCAP0\r\n").unwrap();
+    f.set_len(1 << 40).unwrap();
+    let o = within(bin().arg("convert").arg(&bag).arg(d.path().join("out")), Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("big.mcap") && err.contains("GB of memory"), "{err}");
+}
+
+#[test]
 fn a_simulated_laser_of_a_billion_hz_or_beams_is_refused() {
     let d = tempfile::tempdir().unwrap();
     for (key, value, needle) in [("rate_hz", "1e9", "more than 1e8 ranges"), ("n_beams", "1000000000", "must be <= 65536")] {

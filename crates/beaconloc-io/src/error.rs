@@ -128,6 +128,19 @@ pub enum IoError {
         /// What disagrees.
         why: String,
     },
+    /// A file whose contents would take more memory than the machine has
+    /// available (see [`crate::memory`]).
+    #[error("{}: reading {what} from it needs about {} of memory; {} is available", path.display(), crate::memory::gb(*need_bytes), crate::memory::gb(*available_bytes))]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// What it holds.
+        what: String,
+        /// Memory reading it would take, bytes.
+        need_bytes: u64,
+        /// Memory available, bytes.
+        available_bytes: u64,
+    },
     /// Data given to a writer that the readers would reject or could not
     /// give back unchanged (a NaN, an empty or duplicate beacon id, a beacon
     /// index out of range...). Nothing is written to `path` in that case.
@@ -175,7 +188,7 @@ impl IoError {
             | IoError::DuplicateBeacon { line, .. }
             | IoError::Unwritable { line, .. } => Some(*line),
             IoError::Yaml { line, .. } => *line,
-            IoError::MissingFile { .. } | IoError::Io { .. } | IoError::Empty { .. } | IoError::Inconsistent { .. } => None,
+            IoError::MissingFile { .. } | IoError::Io { .. } | IoError::Empty { .. } | IoError::Inconsistent { .. } | IoError::TooLarge { .. } => None,
         }
     }
 
@@ -193,6 +206,7 @@ impl IoError {
             | IoError::DuplicateBeacon { path, .. }
             | IoError::Unwritable { path, .. }
             | IoError::Inconsistent { path, .. }
+            | IoError::TooLarge { path, .. }
             | IoError::Yaml { path, .. } => path,
         }
     }

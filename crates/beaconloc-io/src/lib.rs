@@ -44,6 +44,7 @@ mod report;
 mod scans;
 mod simconfig;
 mod simmeta;
+pub mod memory;
 pub mod safe;
 pub mod time;
 mod write;

@@ -35,7 +35,12 @@ fn io_error(path: &Path, source: std::io::Error) -> IoError {
     IoError::Io { path: path.to_path_buf(), source }
 }
 
+/// Memory a scenario CSV takes per byte of its text, at most (a row of
+/// rssi.csv is about 16 bytes of text and 24 of sample, before sorting).
+const CSV_MEMORY_FACTOR: u64 = 3;
+
 pub(crate) fn open_required(path: &Path, needed_for: &str) -> Result<File> {
+    crate::memory::check_fits(path, CSV_MEMORY_FACTOR, needed_for)?;
     match File::open(path) {
         Ok(f) => Ok(f),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -46,6 +51,7 @@ pub(crate) fn open_required(path: &Path, needed_for: &str) -> Result<File> {
 }
 
 fn open_optional(path: &Path) -> Result<Option<File>> {
+    crate::memory::check_fits(path, CSV_MEMORY_FACTOR, "its rows")?;
     match File::open(path) {
         Ok(f) => Ok(Some(f)),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
