@@ -329,7 +329,12 @@ impl<'a> BeaconIndex<'a> {
 
 /// The beacons of `beacons.csv`.
 ///
-/// Requires columns `id,x,y`; optional `z,rssi_at_1m,path_loss_exponent`.
+/// The largest path-loss exponent beacons.csv may give.
+pub const MAX_PATH_LOSS_EXPONENT: f64 = 10.0;
+
+/// Requires columns `id,x,y`; optional `z,rssi_at_1m,path_loss_exponent`
+/// (`rssi_at_1m` within [`beaconloc::RSSI_RANGE_DBM`], the exponent in
+/// (0, [`MAX_PATH_LOSS_EXPONENT`]]).
 /// `dir_or_file` is either the scenario folder (then `beacons.csv` in it is
 /// read) or the file itself. At least one beacon, unique non-empty ids; the
 /// model is `Some` when both model fields are given, `None` when both are
@@ -374,7 +379,19 @@ fn beacons_from(path: &Path, input: impl Read, report: &mut LoadReport) -> Resul
                 return Err(row.error(c, row.text(c), format!("is beyond {} m, the largest coordinate beaconloc accepts", beaconloc::MAX_COORD_M)));
             }
         }
-        let model = match (row.optional_number(a)?, row.optional_number(n)?) {
+        let (rssi_1m, exponent) = (row.optional_number(a)?, row.optional_number(n)?);
+        let (lo, hi) = beaconloc::RSSI_RANGE_DBM;
+        if let (Some(c), Some(v)) = (a, rssi_1m) {
+            if !(lo..=hi).contains(&v) {
+                return Err(row.error(c, row.text(c), format!("is outside [{lo}, {hi}] dBm, what a BLE receiver can report")));
+            }
+        }
+        if let (Some(c), Some(v)) = (n, exponent) {
+            if v > MAX_PATH_LOSS_EXPONENT {
+                return Err(row.error(c, row.text(c), format!("is above {MAX_PATH_LOSS_EXPONENT}: no building attenuates that fast (free space is 2, dense indoor about 4-6)")));
+            }
+        }
+        let model = match (rssi_1m, exponent) {
             (None, None) => None,
             (Some(rssi_at_1m), Some(exponent)) => Some(PathLossModel::new(rssi_at_1m, exponent).map_err(|e| {
                 let col = match &e {

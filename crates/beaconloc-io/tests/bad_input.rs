@@ -455,6 +455,13 @@ fn absurd_coordinates_and_rssi_are_refused_with_their_place() {
     assert_names(&e, "calibration.csv line 3, column `rssi`: `+81` is outside");
     let e = read_err(&[("beacons.csv", BEACONS), ("truth.csv", "t,x,y\n0,0,0\n1,1e300,0\n")]);
     assert_names(&e, "truth.csv line 3, column `x`");
+    // A beacon model no radio or building has: used to run to exit 0 with
+    // every range collapsed.
+    for (a, n, col, why) in [("1e308", "2", "rssi_at_1m", "is outside [-127, 20] dBm"), ("81", "2", "rssi_at_1m", "is outside"), ("-60", "1e308", "path_loss_exponent", "is above 10")] {
+        let b = format!("id,x,y,rssi_at_1m,path_loss_exponent\nA,0,0,-60,2\nB,5,0,{a},{n}\n");
+        let e = read_err(&[("beacons.csv", &b)]);
+        assert_names(&e, &format!("beacons.csv line 3, column `{col}`: `{}` {why}", if col == "rssi_at_1m" { a } else { n }));
+    }
 }
 
 #[test]
