@@ -83,8 +83,11 @@ def watch(cmd, progress, log_path):
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
         t0 = time.time()
         samples = []
+        first_output = None
         while p.poll() is None:
             kb = rss_kb(p.pid)
+            if first_output is None and os.path.getsize(log_path) > 0:
+                first_output = time.time() - t0
             if kb is not None:
                 samples.append((time.time() - t0, progress(time.time() - t0), kb))
             time.sleep(0.2)
@@ -92,16 +95,19 @@ def watch(cmd, progress, log_path):
     with open(log_path.replace(".stderr", ".rss.csv"), "w") as f:
         f.write("wall_s,recorded_fraction,rss_kib\n")
         f.writelines(f"{w:.2f},{'' if r is None else f'{r:.5f}'},{kb}\n" for w, r, kb in samples)
-    return p.returncode, wall, samples
+    return p.returncode, wall, (samples, first_output or 0.0)
 
 
-def verdict(name, code, wall, samples, span_s, stderr_path, poses_csv=None):
-    # Runs with a progress source: the samples where it gave one; others:
-    # the wall-time fraction.
+def verdict(name, code, wall, watched, span_s, stderr_path, poses_csv=None):
+    samples, started = watched
+    # Runs with a progress source: the samples where it gave one. Others
+    # (the node): the fraction of the wall time since its first stderr line,
+    # the banner it prints once the scenario is loaded and the replay starts
+    # (the replay's rate is steady; loading is not).
     if any(s[1] is not None for s in samples):
         marks = [(s[1], s[2]) for s in samples if s[1] is not None]
     else:
-        marks = [(s[0] / wall, s[2]) for s in samples]
+        marks = [((s[0] - started) / (wall - started), s[2]) for s in samples if s[0] >= started]
     first_hour = 3600.0 / span_s
     after = [kb for f, kb in marks if f >= first_hour]
     at_hour = after[0] if after else None
@@ -115,7 +121,7 @@ def verdict(name, code, wall, samples, span_s, stderr_path, poses_csv=None):
                 if not all(math.isfinite(float(row[k])) for k in ("x", "y")):
                     non_finite += 1
     counts = [l.strip() for l in open(stderr_path) if any(w in l for w in ("skipped", "dropped", "poses;", "estimates"))]
-    r = {"run": name, "exit": code, "wall_s": round(wall, 1), "samples": len(samples),
+    r = {"run": name, "exit": code, "wall_s": round(wall, 1), "samples": len(samples), "replay_started_s": round(started, 1),
          "rss_after_first_hour_mib": round(at_hour / 1024, 1) if at_hour else None,
          "rss_peak_after_mib": round(peak / 1024, 1) if peak else None,
          "growth_pct": round(100 * growth, 2), "poses": poses, "non_finite_poses": non_finite}
