@@ -9,6 +9,7 @@
 
 mod cmd;
 mod live;
+mod odom_lines;
 mod progress;
 mod table;
 

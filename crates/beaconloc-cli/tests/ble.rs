@@ -236,6 +236,64 @@ fn record_killed_by_sigkill_loses_at_most_the_last_second_and_its_files_load() {
 }
 
 #[test]
+fn run_live_fuses_odometry_json_lines_from_stdin_and_skips_bad_ones() {
+    let Some(py) = tools_or_skip("run_live_fuses_odometry_json_lines_from_stdin_and_skips_bad_ones") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let beacons = dir.path().join("beacons.csv");
+    let ids = ["C4:7C:8D:6A:12:01", "C4:7C:8D:6A:12:02", "C4:7C:8D:6A:12:03"];
+    let at = [(0.0, 0.0), (6.0, 0.0), (0.0, 6.0)];
+    let mut csv = String::from("id,x,y,rssi_at_1m,path_loss_exponent\n");
+    for (id, (x, y)) in ids.iter().zip(at) {
+        csv += &format!("{id},{x},{y},-59,2\n");
+    }
+    std::fs::write(&beacons, csv).unwrap();
+    let mock = MockBluez::start(&py).unwrap();
+    mock.add_adapter("hci0").unwrap();
+    let paths: Vec<String> = (0..3).map(|i| mock.add_beacon("hci0", ids[i], 0, &tag(i as u8 + 1)).unwrap()).collect();
+    // The robot parked at (2, 3): each beacon's model RSSI there, whole dBm.
+    let rssi: Vec<i16> = at.iter().map(|(x, y)| (-59.0 - 20.0 * ((x - 2.0f64).powi(2) + (y - 3.0f64).powi(2)).sqrt().log10()).round() as i16).collect();
+    let origin = unix_now();
+    let out = dir.path().join("poses.csv");
+    let mut cmd = bin();
+    cmd.args(["run", "--live", "--beacons"]).arg(&beacons).args(["--method", "pf", "--group-id", "7", "--odom", "-", "--duration", "9"]);
+    cmd.args(["--time-origin", &origin.to_string()]).arg("--out").arg(&out).stdin(Stdio::piped());
+    let mut run = Running::spawn(on_bus(&mut cmd, &mock));
+    let mut stdin = run.child.stdin.take().unwrap();
+    run.wait_for("scanning on hci0", Duration::from_secs(20));
+    let mut sent = Vec::new();
+    for k in 0..60 {
+        let rows: Vec<(String, i16)> = (0..3).map(|i| (paths[i].clone(), rssi[i])).collect();
+        mock.advertise_many(&rows).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        let t = unix_now();
+        use std::io::Write;
+        writeln!(stdin, "{{\"t\":{t},\"x\":0.0,\"y\":0.0,\"theta\":0.0}}").unwrap();
+        sent.push(t - origin);
+        if k == 10 {
+            writeln!(stdin, "not json").unwrap();
+            writeln!(stdin, "{{\"t\":{t},\"x\":1e308,\"y\":0,\"theta\":0}}").unwrap();
+        }
+        stdin.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(80));
+    }
+    drop(stdin);
+    let (_, err) = run.finish(Duration::from_secs(30));
+    assert!(err.contains("60 odometry lines used, 2 skipped"), "{err}");
+    assert!(err.contains("--odom line 12: skipped: not an odometry object") && err.contains("--odom line 13: skipped: x = 1e308"), "{err}");
+    assert!(err.contains("odometry input ended after 62 lines"), "{err}");
+    // The filter ticks on the odometry (at least once a second when
+    // parked): every pose is at one of its stamps.
+    let poses = beaconloc_io::read_poses(&out).unwrap();
+    assert!(poses.len() >= 4, "{} poses; {err}", poses.len());
+    for p in &poses {
+        assert!(sent.iter().any(|s| (s - p.t_s).abs() < 1e-5), "pose at {} is not at an odometry stamp", p.t_s);
+        assert!(p.theta_rad.is_some());
+    }
+    let last = poses.last().unwrap();
+    assert!(((last.x_m - 2.0).powi(2) + (last.y_m - 3.0).powi(2)).sqrt() < 1.5, "last pose ({}, {})", last.x_m, last.y_m);
+}
+
+#[test]
 fn run_replay_at_max_speed_gives_the_poses_of_locate() {
     let dir = tempfile::tempdir().unwrap();
     let scen = dir.path().join("lab");

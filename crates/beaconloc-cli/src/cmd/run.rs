@@ -70,6 +70,12 @@ pub struct RunArgs {
     /// located again offline.
     #[arg(long, value_name = "FILE")]
     pub save_rssi: Option<PathBuf>,
+    /// Live: wheel odometry as JSON lines, `{"t":UNIX_S,"x":M,"y":M,"theta":RAD}`
+    /// (the cumulative pose in the odometry frame), from FILE (followed as
+    /// it grows) or `-` (standard input), so the particle filter fuses it.
+    /// Bad lines are skipped and counted.
+    #[arg(long, value_name = "FILE|-", conflicts_with = "replay")]
+    pub odom: Option<PathBuf>,
     #[command(flatten)]
     pub scan: ScanOpts,
     #[command(flatten)]
@@ -200,10 +206,24 @@ pub async fn replay_source(s: &Scenario, speed: Option<f64>, tx: mpsc::Sender<In
 /// it uses every sample received before its time.
 const LIVE_LATENCY_S: f64 = 0.05;
 
+/// What a live run received.
+#[derive(Debug, Default, Clone, Copy)]
+struct LiveCounts {
+    known: u64,
+    unknown: u64,
+    odom: u64,
+    odom_skipped: u64,
+}
+
+/// Skipped odometry lines reported one by one on stderr; the rest counted.
+const ODOM_SKIPS_REPORTED: u64 = 5;
+
 /// Live samples from the scanner: an advertisement of a known beacon
 /// becomes an RSSI sample at its reception time; the clock ticks every
-/// 0.1 s of wall time, [`LIVE_LATENCY_S`] behind. Ends on Ctrl-C or
-/// `--duration`. Samples go to `save` too, when given.
+/// 0.1 s of wall time, [`LIVE_LATENCY_S`] behind. Odometry lines from
+/// `odom` (see [`crate::odom_lines`]) go in as they arrive. Ends on Ctrl-C
+/// or `--duration`. Samples go to `save` too, when given.
+#[allow(clippy::too_many_arguments)]
 async fn live_source(
     scanner: &mut Scanner,
     opts: &ScanOpts,
@@ -212,8 +232,9 @@ async fn live_source(
     clock: Clock,
     tx: mpsc::Sender<Input>,
     mut save: Option<&mut BufWriter<File>>,
-) -> Result<(u64, u64)> {
-    let (mut known, mut unknown) = (0u64, 0u64);
+    mut odom: Option<mpsc::Receiver<crate::odom_lines::OdomMsg>>,
+) -> Result<LiveCounts> {
+    let mut c = LiveCounts::default();
     let mut tick = tokio::time::interval(Duration::from_millis(100));
     let deadline = opts.deadline();
     tokio::pin!(deadline);
@@ -227,7 +248,7 @@ async fn live_source(
                     None => continue,
                     Some(a) => match map.index(&a) {
                         Some(b) => {
-                            known += 1;
+                            c.known += 1;
                             let s = RssiSample { t_s: clock.t_s(a.unix_time_s), beacon: b, rssi_dbm: f64::from(a.rssi_dbm) };
                             if let Some(w) = save.as_mut() {
                                 writeln!(w, "{},{},{}", beaconloc_io::format_f64(s.t_s), ids[b], a.rssi_dbm).context("writing --save-rssi")?;
@@ -235,11 +256,29 @@ async fn live_source(
                             Input::Rssi(s)
                         }
                         None => {
-                            unknown += 1;
+                            c.unknown += 1;
                             continue;
                         }
                     },
                 },
+            },
+            m = async { odom.as_mut()?.recv().await }, if odom.is_some() => match m {
+                None => {
+                    eprintln!("odometry input ended after {} lines; localizing on without it", c.odom + c.odom_skipped);
+                    odom = None;
+                    continue;
+                }
+                Some(crate::odom_lines::OdomMsg::Skipped(line, why)) => {
+                    c.odom_skipped += 1;
+                    if c.odom_skipped <= ODOM_SKIPS_REPORTED {
+                        eprintln!("--odom line {line}: skipped: {why}");
+                    }
+                    continue;
+                }
+                Some(crate::odom_lines::OdomMsg::Pose(p)) => {
+                    c.odom += 1;
+                    Input::Odom(OdomSample { t_s: clock.t_s(p.unix_s), pose_in_odom: beaconloc::Pose2::new(p.x_m, p.y_m, p.theta_rad) })
+                }
             },
             _ = tick.tick() => {
                 if let Some(w) = save.as_mut() {
@@ -247,7 +286,7 @@ async fn live_source(
                 }
                 // The localizer's clock starts with the first call it gets;
                 // before the first sample it must be the sample's, as offline.
-                if known == 0 {
+                if c.known == 0 {
                     continue;
                 }
                 Input::Clock(clock.t_s(live::unix_now() - LIVE_LATENCY_S))
@@ -262,10 +301,10 @@ async fn live_source(
     if let Some(w) = save.as_mut() {
         w.flush().context("writing --save-rssi")?;
     }
-    if known > 0 {
+    if c.known > 0 {
         let _ = tx.send(Input::Clock(clock.now())).await;
     }
-    Ok((known, unknown))
+    Ok(c)
 }
 
 fn speed(s: &str) -> Result<Option<f64>> {
@@ -337,7 +376,8 @@ pub fn run(a: RunArgs) -> Result<()> {
     if matches!(method, Method::Knn { .. }) {
         return Err(usage("--live: fingerprinting needs a survey; use trilat or pf"));
     }
-    let mut loc = OnlineLocator::new(&beacons, &models, &[], method, &cfg, false).context("building the localizer")?;
+    let mut loc = OnlineLocator::new(&beacons, &models, &[], method, &cfg, a.odom.is_some()).context("building the localizer")?;
+    let odom = a.odom.as_deref().map(crate::odom_lines::spawn).transpose()?;
     let scan_cfg = a.scan.config(false)?;
     let map = BeaconMap::new(&beacons);
     let mut sink = PoseSink::create(&a.out, &[path.as_path()], a.force.force)?;
@@ -361,7 +401,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             None => Clock::starting_now(a.time_scale),
         };
         let (tx, mut rx) = mpsc::channel(16 * 1024);
-        let (counts, r) = tokio::join!(live_source(&mut scanner, &a.scan, &map, &ids, clock, tx, save.as_mut()), drive(&mut loc, &mut rx, &mut sink));
+        let (counts, r) = tokio::join!(live_source(&mut scanner, &a.scan, &map, &ids, clock, tx, save.as_mut(), odom), drive(&mut loc, &mut rx, &mut sink));
         r?;
         counts
     })?;
@@ -369,11 +409,14 @@ pub fn run(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn summary(loc: &OnlineLocator, sink: &PoseSink, counts: Option<(u64, u64)>) {
+fn summary(loc: &OnlineLocator, sink: &PoseSink, counts: Option<LiveCounts>) {
     let st = loc.stats();
     let mut notes = Vec::new();
-    if let Some((known, unknown)) = counts {
-        notes.push(format!("{known} advertisements of known beacons, {unknown} of others"));
+    if let Some(c) = counts {
+        notes.push(format!("{} advertisements of known beacons, {} of others", c.known, c.unknown));
+        if c.odom + c.odom_skipped > 0 {
+            notes.push(format!("{} odometry lines used, {} skipped", c.odom, c.odom_skipped));
+        }
     }
     for (why, n) in &st.no_fix {
         notes.push(format!("{n} x no fix: {why}"));
@@ -383,6 +426,9 @@ fn summary(loc: &OnlineLocator, sink: &PoseSink, counts: Option<(u64, u64)>) {
     }
     if st.dropped_samples > 0 {
         notes.push(format!("{} samples dropped", st.dropped_samples));
+    }
+    if st.dropped_odometry > 0 {
+        notes.push(format!("{} odometry samples dropped (older than the last, or not finite)", st.dropped_odometry));
     }
     let notes = if notes.is_empty() { String::new() } else { format!("; {}", notes.join("; ")) };
     eprintln!("{}: {} estimates written to {}{notes}", loc.name(), sink.written, sink.path.display());
