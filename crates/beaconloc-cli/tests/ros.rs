@@ -218,6 +218,116 @@ fn garbage_on_every_subscribed_topic_is_counted_and_never_stops_the_node() {
 }
 
 #[test]
+fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_with_peer_odometry() {
+    let Some(py) = python() else { return };
+    let Some(mock_py) = beaconloc_ble::mock::tools_or_skip("the_thesis_chain_live") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let ids = ["C4:7C:8D:6A:12:01", "C4:7C:8D:6A:12:02", "C4:7C:8D:6A:12:03"];
+    let at = [(0.0, 0.0), (6.0, 0.0), (0.0, 6.0)];
+    let mut csv = String::from("id,x,y,rssi_at_1m,path_loss_exponent\n");
+    for (id, (x, y)) in ids.iter().zip(at) {
+        csv += &format!("{id},{x},{y},-59,2\n");
+    }
+    let beacons = dir.path().join("beacons.csv");
+    std::fs::write(&beacons, &csv).unwrap();
+    let params = dir.path().join("params.yaml");
+    std::fs::write(&params, "beacon_localization:\n  ros__parameters:\n    method: pf\n    filter: ab\n    group_id: 7\n").unwrap();
+    let cyclone = dir.path().join("cyclonedds.xml");
+    std::fs::write(&cyclone, r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#).unwrap();
+    let mock = beaconloc_ble::mock::MockBluez::start(&mock_py).unwrap();
+    mock.add_adapter("hci0").unwrap();
+    let frame = |last: u8| beaconloc_adv::Frame::LocationTag(beaconloc_adv::LocationTag::new(7, [0xC4, 0x7C, 0x8D, 0x6A, 0x12, last]));
+    let paths: Vec<String> = (0..3).map(|i| mock.add_beacon("hci0", ids[i], 0, &frame(i as u8 + 1)).unwrap()).collect();
+    let other = mock.add_beacon("hci0", "C4:7C:8D:6A:12:09", 0, &frame(9)).unwrap();
+    let ready = dir.path().join("ready");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/dds_peer.py");
+    let seconds = 5.0;
+    // The peer and the node in a loopback-only network namespace; the mocked
+    // bluetoothd's bus is a socket file, reachable from inside it.
+    let peer = Command::new("unshare")
+        .args(["-n", "sh", "-c", r#"ip link set lo up multicast on && ip route add 224.0.0.0/4 dev lo && exec "$0" "$@""#])
+        .arg(&py)
+        .arg(&script)
+        .arg("--scan-chain")
+        .arg(env!("CARGO_BIN_EXE_beaconloc"))
+        .arg(&params)
+        .arg(&beacons)
+        .arg(&ready)
+        .arg(seconds.to_string())
+        .env("CYCLONEDDS_URI", format!("file://{}", cyclone.display()))
+        .env("ROS_DOMAIN_ID", "0")
+        .env("DBUS_SYSTEM_BUS_ADDRESS", mock.bus_address())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !ready.exists() {
+        assert!(t0.elapsed().as_secs() < 60, "the peer never matched the node");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // The robot parked at (2, 3): each beacon's model RSSI there, whole dBm;
+    // and a locationTAG of the same group that is not in beacons.csv.
+    let rssi: Vec<i16> = at.iter().map(|(x, y)| (-59.0 - 20.0 * ((x - 2.0f64).powi(2) + (y - 3.0f64).powi(2)).sqrt().log10()).round() as i16).collect();
+    let rounds = 30;
+    for k in 0..rounds {
+        let mut rows: Vec<(String, i16)> = (0..3).map(|i| (paths[i].clone(), rssi[i] - (k % 3) as i16)).collect();
+        rows.push((other.clone(), -50));
+        mock.advertise_many(&rows).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(120));
+    }
+    let out = peer.wait_with_output().unwrap();
+    assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let log = v["node_stderr"].as_str().unwrap();
+    eprintln!("{log}");
+    assert_eq!(v["node_exit"], 0, "{log}");
+    // Every advertisement of a known beacon reached the peer as a
+    // location_tag with its RSSI; the unknown one was counted, not published.
+    let scan = summary_numbers(log, "scanner:");
+    assert_eq!((scan[0], scan[1], scan[2]), (3 * rounds, rounds, 0), "{log}");
+    let tags = v["tags"].as_array().unwrap();
+    assert_eq!(tags.len(), 3 * rounds, "{log}");
+    for (i, id) in ids.iter().enumerate() {
+        let mine: Vec<i64> = tags.iter().filter(|t| t[3] == *id).map(|t| t[5].as_f64().unwrap() as i64).collect();
+        let want: Vec<i64> = (0..rounds).map(|k| (rssi[i] - (k % 3) as i16) as i64).collect();
+        assert_eq!(mine, want, "{id}");
+    }
+    assert!(tags.iter().all(|t| t[4] == 7 && t[2] == "base_link"));
+    // bl_pose, fused with the peer's odometry, near the robot.
+    let poses = v["poses"].as_array().unwrap();
+    assert!(poses.len() >= 3, "{} poses; {log}", poses.len());
+    let last = poses.last().unwrap();
+    let (x, y) = (last[2].as_f64().unwrap(), last[3].as_f64().unwrap());
+    assert!(((x - 2.0).powi(2) + (y - 3.0).powi(2)).sqrt() < 1.5, "last pose ({x}, {y}), robot at (2, 3)");
+    // `locate` on the same samples: the tags the node published and the
+    // odometry the peer sent, as a scenario folder.
+    let scen = dir.path().join("recorded");
+    std::fs::create_dir_all(&scen).unwrap();
+    std::fs::write(scen.join("beacons.csv"), &csv).unwrap();
+    let secs = |sec: &serde_json::Value, ns: &serde_json::Value| sec.as_f64().unwrap() + ns.as_f64().unwrap() * 1e-9;
+    let mut rows = String::from("t,beacon,rssi\n");
+    for t in tags {
+        rows += &format!("{},{},{}\n", beaconloc_io::format_f64(secs(&t[0], &t[1])), t[3].as_str().unwrap(), t[5]);
+    }
+    std::fs::write(scen.join("rssi.csv"), rows).unwrap();
+    let mut odom = String::from("t,x,y,theta\n");
+    for o in v["sent_odom"].as_array().unwrap() {
+        odom += &format!("{},0,0,0\n", beaconloc_io::format_f64(secs(&o[0], &o[1])));
+    }
+    std::fs::write(scen.join("odom.csv"), odom).unwrap();
+    let off = dir.path().join("offline.csv");
+    ok(bin().arg("locate").arg(&scen).args(["--method", "pf", "--filter", "ab", "--out"]).arg(&off));
+    let offline = beaconloc_io::read_poses(&off).unwrap();
+    let live: Vec<(f64, f64, f64)> = poses.iter().map(|p| (secs(&p[0], &p[1]), p[2].as_f64().unwrap(), p[3].as_f64().unwrap())).collect();
+    let same = live.iter().filter(|l| offline.iter().any(|o| (o.t_s - l.0).abs() < 1e-6 && (o.x_m - l.1).abs() < 1e-9 && (o.y_m - l.2).abs() < 1e-9)).count();
+    eprintln!("{same} of {} live poses equal locate's on the recorded samples ({} offline poses)", live.len(), offline.len());
+    // The node's reorder buffer feeds the samples in locate's order, so every
+    // live pose is locate's, bit for bit.
+    assert_eq!(same, live.len(), "live {live:?}\noffline {offline:?}");
+}
+
+#[test]
 fn foxglove_client_receives_and_decodes_the_node_messages() {
     let Some(py) = python() else { return };
     let dir = tempfile::tempdir().unwrap();

@@ -62,9 +62,24 @@ pub struct DdsNode {
     _context: Context,
 }
 
-/// The live node's subscriptions: `location_tag` and odometry.
+/// Where a node's advertisements come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputMode {
+    /// A replay: nothing subscribed; the replayed advertisements are
+    /// published on `location_tag`.
+    Replay,
+    /// Live from the ROS graph: `location_tag` and odometry subscribed.
+    Subscribe,
+    /// Live from the node's own BLE scanner: its advertisements published
+    /// on `location_tag` (the thesis's beacon_listener), odometry
+    /// subscribed.
+    Scan,
+}
+
+/// The live node's subscriptions: `location_tag` (unless the node scans)
+/// and odometry.
 pub struct DdsInput {
-    tag_in: Subscription<LocationTag>,
+    tag_in: Option<Subscription<LocationTag>>,
     odom_in: Subscription<Odometry>,
     undecodable: Undecodable,
 }
@@ -105,10 +120,10 @@ impl DdsInput {
 }
 
 impl DdsNode {
-    /// Joins the domain and creates the node `<ns>` / `beacon_localization`.
-    /// `live`: subscribe `location_tag` and odometry (the [`DdsInput`]);
-    /// otherwise (replay) publish `location_tag`.
-    pub fn new(settings: &Settings, topics: &TopicNames, live: bool) -> Result<(DdsNode, Option<DdsInput>)> {
+    /// Joins the domain and creates the node `<ns>` / `beacon_localization`,
+    /// with the subscriptions (the [`DdsInput`], live modes) and the
+    /// `location_tag` publisher (replay and scan) of `mode`.
+    pub fn new(settings: &Settings, topics: &TopicNames, mode: InputMode) -> Result<(DdsNode, Option<DdsInput>)> {
         let domain = match std::env::var("ROS_DOMAIN_ID") {
             Ok(v) if !v.trim().is_empty() => v.trim().parse::<u16>().ok().filter(|d| *d <= 232).ok_or_else(|| NodeError::Param {
                 name: "ROS_DOMAIN_ID",
@@ -149,12 +164,17 @@ impl DdsNode {
         let markers = publisher(&mut node, &topics.markers, latched())?;
         let beacons = publisher(&mut node, &topics.beacons, latched())?;
         let map = publisher(&mut node, &topics.map, latched())?;
-        let (tag, input) = if live {
-            let tag_in = subscription(&mut node, &topics.location_tag, best_effort(100))?;
-            let odom_in = subscription(&mut node, &topics.odom, best_effort(50))?;
-            (None, Some(DdsInput { tag_in, odom_in, undecodable: Undecodable::default() }))
-        } else {
-            (Some(publisher(&mut node, &topics.location_tag, reliable(100, Durability::Volatile))?), None)
+        let tag_out = |node: &mut ros2_client::Node| publisher(node, &topics.location_tag, reliable(100, Durability::Volatile));
+        let (tag, input) = match mode {
+            InputMode::Replay => (Some(tag_out(&mut node)?), None),
+            InputMode::Subscribe | InputMode::Scan => {
+                let (tag, tag_in) = match mode {
+                    InputMode::Scan => (Some(tag_out(&mut node)?), None),
+                    _ => (None, Some(subscription(&mut node, &topics.location_tag, best_effort(100))?)),
+                };
+                let odom_in = subscription(&mut node, &topics.odom, best_effort(50))?;
+                (tag, Some(DdsInput { tag_in, odom_in, undecodable: Undecodable::default() }))
+            }
         };
         let initialpose = match settings.supervisor {
             Some(_) => Some(publisher(&mut node, &topics.initialpose, reliable(10, Durability::Volatile))?),
@@ -214,7 +234,9 @@ impl Sink for DdsNode {
 impl Source for DdsInput {
     fn poll(&mut self, tags: &mut Vec<LocationTag>, odom: &mut Vec<Odometry>) -> Result<()> {
         // A sample that does not decode is counted and skipped; it never stops the node.
-        take_all(&self.tag_in, tags, &mut self.undecodable.location_tag);
+        if let Some(sub) = &self.tag_in {
+            take_all(sub, tags, &mut self.undecodable.location_tag);
+        }
         take_all(&self.odom_in, odom, &mut self.undecodable.odom);
         Ok(())
     }

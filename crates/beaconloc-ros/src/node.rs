@@ -230,6 +230,13 @@ impl Sink for McapSink {
 pub trait Source {
     /// Appends the advertisements and odometry received since the last call.
     fn poll(&mut self, tags: &mut Vec<LocationTag>, odom: &mut Vec<Odometry>) -> Result<()>;
+
+    /// Whether the advertisements are the node's own (its scanner's), to
+    /// be published on `location_tag` for other nodes; those of the ROS
+    /// graph (the default) are not published again.
+    fn publishes_tags(&self) -> bool {
+        false
+    }
 }
 
 /// The supervised localizer's poses (`amcl_pose`), live in replay and
@@ -238,6 +245,16 @@ pub trait AmclSource {
     /// Appends the poses received since the last call.
     fn poll_amcl(&mut self, poses: &mut Vec<PoseWithCovarianceStamped>) -> Result<()>;
 }
+
+/// A live input waiting in the reorder buffer of [`Node::live`].
+enum Ev {
+    Tag(LocationTag),
+    Odom(Box<Odometry>),
+}
+
+/// Most inputs held in [`Node::live`]'s reorder buffer (a second of a
+/// thousand beacons at 10 Hz is 10000).
+const MAX_PENDING: usize = 100_000;
 
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -404,7 +421,12 @@ impl<'a> Node<'a> {
 
     /// Runs on live input until `stop` is set or `duration` passes. The
     /// clock is the wall clock (seconds since the epoch, as ROS stamps
-    /// are) held back by `tick_latency_s`.
+    /// are) held back by `tick_latency_s`; inputs wait in a reorder buffer
+    /// until the clock reaches their stamp and go in in stamp order
+    /// (advertisements before odometry at equal stamps), as offline: an
+    /// advertisement from the node's own scanner stamped just after an
+    /// odometry message still on its way through DDS goes in after it.
+    /// Samples arriving later than `tick_latency_s` go in as they come.
     pub fn live(&mut self, source: &mut dyn Source, stop: &AtomicBool, duration: Option<Duration>) -> Result<()> {
         let start = Instant::now();
         let wall = || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
@@ -415,25 +437,30 @@ impl<'a> Node<'a> {
         let mut last_distances = Instant::now();
         let (mut tags, mut odom) = (Vec::new(), Vec::new());
         let mut est = Vec::new();
+        let mut pending: Vec<(i64, u8, Ev)> = Vec::new();
         while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
             source.poll(&mut tags, &mut odom)?;
             self.poll_amcl()?;
-            // Within a batch, in time order, advertisements before odometry at equal stamps (as offline).
-            enum Ev {
-                Tag(LocationTag),
-                Odom(Box<Odometry>),
+            if source.publishes_tags() {
+                for t in &tags {
+                    self.send(Out::Tag(t.clone()))?;
+                }
             }
-            let mut batch: Vec<(i64, u8, Ev)> = Vec::with_capacity(tags.len() + odom.len());
-            batch.extend(tags.drain(..).map(|t| (t.header.stamp.as_nanos(), 0, Ev::Tag(t))));
-            batch.extend(odom.drain(..).map(|o| (o.header.stamp.as_nanos(), 1, Ev::Odom(Box::new(o)))));
-            batch.sort_by_key(|(t, k, _)| (*t, *k));
-            for (_, _, ev) in batch {
+            pending.extend(tags.drain(..).map(|t| (t.header.stamp.as_nanos(), 0, Ev::Tag(t))));
+            pending.extend(odom.drain(..).map(|o| (o.header.stamp.as_nanos(), 1, Ev::Odom(Box::new(o)))));
+            pending.sort_by_key(|(t, k, _)| (*t, *k));
+            let now = wall() - latency;
+            // Due: stamped at or before the held-back clock; and the oldest
+            // beyond MAX_PENDING (stamps far in the future cannot hold the
+            // buffer without bound).
+            let due_ns = (now * 1e9) as i64;
+            let due = pending.partition_point(|(t, _, _)| *t <= due_ns).max(pending.len().saturating_sub(MAX_PENDING));
+            for (_, _, ev) in pending.drain(..due) {
                 match ev {
                     Ev::Tag(t) => self.core.push_tag(&t, &mut est),
                     Ev::Odom(o) => self.core.push_odometry(&o, &mut est),
                 }
             }
-            let now = wall() - latency;
             self.core.advance(now, &mut est);
             self.publish_estimates(&mut est)?;
             if last_distances.elapsed() >= period {
@@ -446,6 +473,13 @@ impl<'a> Node<'a> {
             }
             std::thread::sleep(Duration::from_millis(10));
         }
-        Ok(())
+        // What is still held goes in at the end, in order (nothing received is lost).
+        for (_, _, ev) in pending.drain(..) {
+            match ev {
+                Ev::Tag(t) => self.core.push_tag(&t, &mut est),
+                Ev::Odom(o) => self.core.push_odometry(&o, &mut est),
+            }
+        }
+        self.publish_estimates(&mut est)
     }
 }

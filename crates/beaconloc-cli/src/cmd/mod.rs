@@ -16,6 +16,8 @@ pub mod radiomap;
 pub mod record;
 #[cfg(feature = "ros")]
 pub mod ros;
+#[cfg(feature = "ros")]
+pub mod ros_scan;
 pub mod run;
 pub mod scan;
 pub mod simulate;

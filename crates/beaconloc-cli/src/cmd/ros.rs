@@ -11,7 +11,7 @@ use clap::Args;
 
 use beaconloc::Scenario;
 use beaconloc_ros::core::NodeCore;
-use beaconloc_ros::dds::{DdsAmcl, DdsInput, DdsNode};
+use beaconloc_ros::dds::{DdsAmcl, DdsInput, DdsNode, InputMode};
 use beaconloc_ros::foxglove::FoxgloveSink;
 use beaconloc_ros::node::{McapSink, Node, Sink, TopicNames};
 use beaconloc_ros::params::{NodeParams, Settings};
@@ -25,8 +25,20 @@ pub struct RosArgs {
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Replay a scenario folder or bag instead of subscribing `location_tag` and odometry.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "scan")]
     pub replay: Option<PathBuf>,
+    /// Scan BLE advertisements here (BlueZ) instead of subscribing
+    /// `location_tag`: the node publishes them on `location_tag` for other
+    /// nodes and localizes on them, with odometry from the ROS graph.
+    #[arg(long)]
+    pub scan: bool,
+    /// With --scan: the Bluetooth adapter (default: hci0, else BlueZ's first).
+    #[arg(long, requires = "scan")]
+    pub adapter: Option<String>,
+    /// With --scan: passive scanning (BlueZ's advertisement monitor; needs
+    /// bluetoothd -E) instead of active discovery.
+    #[arg(long, requires = "scan")]
+    pub passive: bool,
     /// Replay speed against the wall clock (1 = real time, 0 = as fast as possible).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
@@ -161,7 +173,12 @@ impl Transports {
         let mut dds = None;
         let mut input = None;
         if !a.no_dds {
-            let (node, inp) = DdsNode::new(settings, topics, live).context("joining DDS")?;
+            let mode = match (live, a.scan) {
+                (false, _) => InputMode::Replay,
+                (true, false) => InputMode::Subscribe,
+                (true, true) => InputMode::Scan,
+            };
+            let (node, inp) = DdsNode::new(settings, topics, mode).context("joining DDS")?;
             dds = Some(node);
             input = inp;
         }
@@ -208,9 +225,11 @@ impl Transports {
 }
 
 /// What the node will do, to stderr.
-fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transports, live: bool) {
+fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transports, live: bool, scan: bool) {
     eprintln!("node {} ({}, filter {}), publishing {}, {}, {}, /tf, /tf_static", settings.namespace, core.locator().name(), settings.config.filter, topics.pose, topics.distances, topics.markers);
-    if live {
+    if live && scan {
+        eprintln!("scanning BLE here, publishing {} (beaconloc_msgs/LocationTag); subscribed: {} (nav_msgs/Odometry)", topics.location_tag, topics.odom);
+    } else if live {
         eprintln!("subscribed: {} (beaconloc_msgs/LocationTag), {} (nav_msgs/Odometry)", topics.location_tag, topics.odom);
     }
     if let Some(f) = &t.fox {
@@ -231,7 +250,7 @@ pub fn run(a: RosArgs) -> Result<()> {
     let topics = TopicNames::new(&settings);
     let core = node_core(&a, &settings, &base, replay.as_ref())?;
     let mut t = Transports::open(&a, &settings, &topics, replay.is_none())?;
-    banner(&settings, &core, &topics, &t, replay.is_none());
+    banner(&settings, &core, &topics, &t, replay.is_none(), a.scan);
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -246,6 +265,21 @@ pub fn run(a: RosArgs) -> Result<()> {
     }
 
     let mut input = t.input.take();
+    let mut scanner = match a.scan {
+        true => {
+            let opts = crate::live::ScanOpts {
+                adapter: a.adapter.clone(),
+                passive: a.passive,
+                company: None,
+                group_id: settings.group_id.map(|g| g.to_string()),
+                format: None,
+                no_power_on: false,
+                duration: None,
+            };
+            Some(crate::cmd::ros_scan::ScanSource::start(opts.config(false)?, core.beacons(), &settings.params.base_frame, input.take())?)
+        }
+        false => None,
+    };
     let mut amcl = t.amcl.take();
     let mut node = Node::new(core, t.sinks());
     if let Some(src) = amcl.as_mut() {
@@ -263,12 +297,26 @@ pub fn run(a: RosArgs) -> Result<()> {
                 }
             }
         }
+        (None, _) if scanner.is_some() => node.live(scanner.as_mut().expect("checked"), &stop, duration)?,
         (None, Some(inp)) => node.live(inp, &stop, duration)?,
         (None, None) => return Err(usage("live input needs DDS: drop --no-dds, or pass --replay")),
     }
     let bad_stamps = node.core().stats().bad_stamps;
     summary(node);
-    let mut undecodable = input.as_ref().map(|i| i.undecodable()).unwrap_or_default();
+    if let Some(s) = &scanner {
+        let c = s.counts();
+        eprintln!(
+            "scanner: {} advertisements of known beacons published on {}, {} of other senders, {} dropped (the node fell behind)",
+            c.known.load(Ordering::Relaxed),
+            topics.location_tag,
+            c.unknown.load(Ordering::Relaxed),
+            c.dropped.load(Ordering::Relaxed)
+        );
+    }
+    let mut undecodable = match &scanner {
+        Some(s) => s.odom_input().map(|i| i.undecodable()).unwrap_or_default(),
+        None => input.as_ref().map(|i| i.undecodable()).unwrap_or_default(),
+    };
     undecodable.amcl_pose = amcl.as_ref().map_or(0, |a| a.undecodable());
     eprintln!(
         "skipped: {bad_stamps} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose)",

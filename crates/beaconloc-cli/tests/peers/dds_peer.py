@@ -7,7 +7,11 @@ nav_msgs/Odometry and beaconloc_msgs/LocationTag for a robot parked at (2, 3)
 with the exact RSSI of the beacons' models, collects what the node publishes,
 and prints it as JSON.
 
-usage: dds_peer.py [--garbage] BEACONLOC PARAMS.yaml BEACONS.csv
+usage: dds_peer.py --scan-chain BEACONLOC PARAMS.yaml BEACONS.csv READY_FILE SECONDS
+           (the node scans BLE itself, `ros --scan`: publish odometry for the robot
+           parked at the origin of odom, write READY_FILE once matched both ways,
+           collect location_tag and bl_pose for SECONDS)
+       dds_peer.py [--garbage] BEACONLOC PARAMS.yaml BEACONS.csv
            (--garbage: first publish GARBAGE_PER_TOPIC samples of random bytes, under
            the ROS type names, on location_tag, odom and amcl_pose, from a second
            participant, then the valid messages; reports what was sent)
@@ -268,7 +272,60 @@ def send_garbage(wq):
     return {"matched": matched, "sent": sent, "participant": gp, "writers": writers}
 
 
+def scan_chain(exe, params, beacons, ready_file, seconds):
+    seconds = float(seconds)
+    node = subprocess.Popen([exe, "ros", "--scan", "--params", params, "--beacons", beacons, "--duration", str(seconds + 8)],
+                            stderr=subprocess.PIPE, text=True)
+    dp = DomainParticipant(0)
+    wq = Qos(RELIABLE, Policy.History.KeepLast(100), XCDR1)
+    rq = Qos(RELIABLE, Policy.History.KeepLast(5000), XCDR1)
+    odom_w = DataWriter(dp, Topic(dp, "rt/odom", Odometry), qos=wq)
+    tag_r = DataReader(dp, Topic(dp, "rt/beacon_localization/location_tag", LocationTag), qos=rq)
+    pose_r = DataReader(dp, Topic(dp, "rt/beacon_localization/bl_pose", PoseWithCovarianceStamped), qos=rq)
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        if odom_w.get_matched_subscriptions() and tag_r.get_matched_publications() and pose_r.get_matched_publications():
+            break
+        time.sleep(0.05)
+    else:
+        node.kill()
+        raise SystemExit("no DDS match with the node within 30 s: " + node.stderr.read())
+    open(ready_file, "w").write("ready\n")
+    tags, poses, sent_odom = [], [], []
+    cov = [0.0] * 36
+    end = time.time() + seconds
+    while time.time() < end:
+        now = time.time()
+        stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
+        odom_w.write(Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link",
+                              pose=PoseWithCovariance(pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
+                                                                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov),
+                              twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=cov)))
+        sent_odom.append([stamp.sec, stamp.nanosec])
+        tags.extend(t for t in tag_r.take(N=1000) if isinstance(t, LocationTag))
+        poses.extend(p for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
+        time.sleep(0.1)
+    end = time.time() + 2
+    while time.time() < end:
+        tags.extend(t for t in tag_r.take(N=1000) if isinstance(t, LocationTag))
+        poses.extend(p for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
+        time.sleep(0.05)
+    node.send_signal(2)
+    try:
+        _, err = node.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        _, err = node.communicate()
+    print(json.dumps({
+        "node_exit": node.returncode, "node_stderr": err, "sent_odom": sent_odom,
+        "tags": [[t.header.stamp.sec, t.header.stamp.nanosec, t.header.frame_id, t.tag_id, t.group_id, t.rssi] for t in tags],
+        "poses": [[p.header.stamp.sec, p.header.stamp.nanosec, p.pose.pose.position.x, p.pose.pose.position.y] for p in poses],
+    }))
+
+
 def main():
+    if sys.argv[1] == "--scan-chain":
+        return scan_chain(*sys.argv[2:7])
     if sys.argv[1] == "--replay":
         return replay(sys.argv[2], sys.argv[3])
     if sys.argv[1] == "--supervise":
