@@ -217,36 +217,47 @@ fn garbage_on_every_subscribed_topic_is_counted_and_never_stops_the_node() {
     assert!(poses.iter().all(|p| p[3].as_f64().unwrap().is_finite() && p[4].as_f64().unwrap().is_finite()));
 }
 
-#[test]
-fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_with_peer_odometry() {
-    let Some(py) = python() else { return };
-    let Some(mock_py) = beaconloc_ble::mock::tools_or_skip("the_thesis_chain_live") else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let ids = ["C4:7C:8D:6A:12:01", "C4:7C:8D:6A:12:02", "C4:7C:8D:6A:12:03"];
-    let at = [(0.0, 0.0), (6.0, 0.0), (0.0, 6.0)];
+/// Beacons of the scan-chain tests: ids (locationTAG tag ids) and positions.
+const CHAIN_IDS: [&str; 3] = ["C4:7C:8D:6A:12:01", "C4:7C:8D:6A:12:02", "C4:7C:8D:6A:12:03"];
+const CHAIN_AT: [(f64, f64); 3] = [(0.0, 0.0), (6.0, 0.0), (0.0, 6.0)];
+const CHAIN_ROUNDS: usize = 30;
+
+/// The RSSI the mock sends for beacon `i` in round `k` (the robot parked at
+/// (2, 3): each beacon's model RSSI there, whole dBm, varied a little).
+fn chain_rssi(i: usize, k: usize) -> i16 {
+    let (x, y) = CHAIN_AT[i];
+    (-59.0 - 20.0 * ((x - 2.0f64).powi(2) + (y - 3.0f64).powi(2)).sqrt().log10()).round() as i16 - (k % 3) as i16
+}
+
+/// `ros --scan` (`--scan-only` when `only`) with the BlueZ mock as the radio
+/// and the Cyclone peer in a loopback-only network namespace: the mock sends
+/// CHAIN_ROUNDS rounds of the three beacons and one unknown locationTAG;
+/// gives the peer's report and the beacons.csv text.
+fn scan_chain(py: &Path, mock_py: &str, dir: &Path, only: bool) -> (serde_json::Value, String) {
+    let (ids, at) = (CHAIN_IDS, CHAIN_AT);
     let mut csv = String::from("id,x,y,rssi_at_1m,path_loss_exponent\n");
     for (id, (x, y)) in ids.iter().zip(at) {
         csv += &format!("{id},{x},{y},-59,2\n");
     }
-    let beacons = dir.path().join("beacons.csv");
+    let beacons = dir.join("beacons.csv");
     std::fs::write(&beacons, &csv).unwrap();
-    let params = dir.path().join("params.yaml");
+    let params = dir.join("params.yaml");
     std::fs::write(&params, "beacon_localization:\n  ros__parameters:\n    method: pf\n    filter: ab\n    group_id: 7\n").unwrap();
-    let cyclone = dir.path().join("cyclonedds.xml");
+    let cyclone = dir.join("cyclonedds.xml");
     std::fs::write(&cyclone, r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#).unwrap();
-    let mock = beaconloc_ble::mock::MockBluez::start(&mock_py).unwrap();
+    let mock = beaconloc_ble::mock::MockBluez::start(mock_py).unwrap();
     mock.add_adapter("hci0").unwrap();
     let frame = |last: u8| beaconloc_adv::Frame::LocationTag(beaconloc_adv::LocationTag::new(7, [0xC4, 0x7C, 0x8D, 0x6A, 0x12, last]));
     let paths: Vec<String> = (0..3).map(|i| mock.add_beacon("hci0", ids[i], 0, &frame(i as u8 + 1)).unwrap()).collect();
     let other = mock.add_beacon("hci0", "C4:7C:8D:6A:12:09", 0, &frame(9)).unwrap();
-    let ready = dir.path().join("ready");
+    let ready = dir.join("ready");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/dds_peer.py");
     let seconds = 5.0;
     // The peer and the node in a loopback-only network namespace; the mocked
     // bluetoothd's bus is a socket file, reachable from inside it.
     let peer = Command::new("unshare")
         .args(["-n", "sh", "-c", r#"ip link set lo up multicast on && ip route add 224.0.0.0/4 dev lo && exec "$0" "$@""#])
-        .arg(&py)
+        .arg(py)
         .arg(&script)
         .arg("--scan-chain")
         .arg(env!("CARGO_BIN_EXE_beaconloc"))
@@ -254,6 +265,7 @@ fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_wit
         .arg(&beacons)
         .arg(&ready)
         .arg(seconds.to_string())
+        .arg(if only { "only" } else { "full" })
         .env("CYCLONEDDS_URI", format!("file://{}", cyclone.display()))
         .env("ROS_DOMAIN_ID", "0")
         .env("DBUS_SYSTEM_BUS_ADDRESS", mock.bus_address())
@@ -266,19 +278,38 @@ fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_wit
         assert!(t0.elapsed().as_secs() < 60, "the peer never matched the node");
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    // The robot parked at (2, 3): each beacon's model RSSI there, whole dBm;
-    // and a locationTAG of the same group that is not in beacons.csv.
-    let rssi: Vec<i16> = at.iter().map(|(x, y)| (-59.0 - 20.0 * ((x - 2.0f64).powi(2) + (y - 3.0f64).powi(2)).sqrt().log10()).round() as i16).collect();
-    let rounds = 30;
-    for k in 0..rounds {
-        let mut rows: Vec<(String, i16)> = (0..3).map(|i| (paths[i].clone(), rssi[i] - (k % 3) as i16)).collect();
+    // And a locationTAG of the same group that is not in beacons.csv.
+    for k in 0..CHAIN_ROUNDS {
+        let mut rows: Vec<(String, i16)> = (0..3).map(|i| (paths[i].clone(), chain_rssi(i, k))).collect();
         rows.push((other.clone(), -50));
         mock.advertise_many(&rows).unwrap();
         std::thread::sleep(std::time::Duration::from_millis(120));
     }
     let out = peer.wait_with_output().unwrap();
     assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    (serde_json::from_slice(&out.stdout).unwrap(), csv)
+}
+
+/// Every advertisement of a known beacon reached the peer as a location_tag
+/// with its RSSI, group and frame, in order.
+fn assert_all_tags(v: &serde_json::Value) {
+    let tags = v["tags"].as_array().unwrap();
+    assert_eq!(tags.len(), 3 * CHAIN_ROUNDS);
+    for (i, id) in CHAIN_IDS.iter().enumerate() {
+        let mine: Vec<i64> = tags.iter().filter(|t| t[3] == *id).map(|t| t[5].as_f64().unwrap() as i64).collect();
+        let want: Vec<i64> = (0..CHAIN_ROUNDS).map(|k| chain_rssi(i, k) as i64).collect();
+        assert_eq!(mine, want, "{id}");
+    }
+    assert!(tags.iter().all(|t| t[4] == 7 && t[2] == "base_link"));
+}
+
+#[test]
+fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_with_peer_odometry() {
+    let Some(py) = python() else { return };
+    let Some(mock_py) = beaconloc_ble::mock::tools_or_skip("the_thesis_chain_live") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (v, csv) = scan_chain(&py, &mock_py, dir.path(), false);
+    let rounds = CHAIN_ROUNDS;
     let log = v["node_stderr"].as_str().unwrap();
     eprintln!("{log}");
     assert_eq!(v["node_exit"], 0, "{log}");
@@ -286,14 +317,8 @@ fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_wit
     // location_tag with its RSSI; the unknown one was counted, not published.
     let scan = summary_numbers(log, "scanner:");
     assert_eq!((scan[0], scan[1], scan[2]), (3 * rounds, rounds, 0), "{log}");
+    assert_all_tags(&v);
     let tags = v["tags"].as_array().unwrap();
-    assert_eq!(tags.len(), 3 * rounds, "{log}");
-    for (i, id) in ids.iter().enumerate() {
-        let mine: Vec<i64> = tags.iter().filter(|t| t[3] == *id).map(|t| t[5].as_f64().unwrap() as i64).collect();
-        let want: Vec<i64> = (0..rounds).map(|k| (rssi[i] - (k % 3) as i16) as i64).collect();
-        assert_eq!(mine, want, "{id}");
-    }
-    assert!(tags.iter().all(|t| t[4] == 7 && t[2] == "base_link"));
     // bl_pose, fused with the peer's odometry, near the robot.
     let poses = v["poses"].as_array().unwrap();
     assert!(poses.len() >= 3, "{} poses; {log}", poses.len());
@@ -325,6 +350,21 @@ fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_wit
     // The node's reorder buffer feeds the samples in locate's order, so every
     // live pose is locate's, bit for bit.
     assert_eq!(same, live.len(), "live {live:?}\noffline {offline:?}");
+}
+
+#[test]
+fn scan_only_publishes_every_advertisement_and_localizes_nothing() {
+    let Some(py) = python() else { return };
+    let Some(mock_py) = beaconloc_ble::mock::tools_or_skip("scan_only_publishes_every_advertisement") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (v, _) = scan_chain(&py, &mock_py, dir.path(), true);
+    let log = v["node_stderr"].as_str().unwrap();
+    assert_eq!(v["node_exit"], 0, "{log}");
+    assert_all_tags(&v);
+    // known, published, other senders, dropped
+    let scan = summary_numbers(log, "scanner:");
+    assert_eq!((scan[0], scan[1], scan[2], scan[3]), (3 * CHAIN_ROUNDS, 3 * CHAIN_ROUNDS, CHAIN_ROUNDS, 0), "{log}");
+    assert!(v["poses"].as_array().unwrap().is_empty(), "{log}");
 }
 
 #[test]

@@ -32,6 +32,11 @@ pub struct RosArgs {
     /// nodes and localizes on them, with odometry from the ROS graph.
     #[arg(long)]
     pub scan: bool,
+    /// With --scan: only scan and publish `location_tag` (the thesis's
+    /// beacon_listener alone, for a split deployment where another node
+    /// localizes); no localizer, no odometry.
+    #[arg(long, requires = "scan")]
+    pub scan_only: bool,
     /// With --scan: the Bluetooth adapter (default: hci0, else BlueZ's first).
     #[arg(long, requires = "scan")]
     pub adapter: Option<String>,
@@ -243,6 +248,21 @@ fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transpo
     }
 }
 
+/// The scanner of `--scan`: the adapter and mode flags, the `group_id`
+/// parameter as the scanner's group filter.
+fn scan_config(a: &RosArgs, settings: &Settings) -> Result<beaconloc_ble::ScanConfig> {
+    let opts = crate::live::ScanOpts {
+        adapter: a.adapter.clone(),
+        passive: a.passive,
+        company: None,
+        group_id: settings.group_id.map(|g| g.to_string()),
+        format: None,
+        no_power_on: false,
+        duration: None,
+    };
+    opts.config(false)
+}
+
 /// Runs `beaconloc ros`.
 pub fn run(a: RosArgs) -> Result<()> {
     let settings = settings(&a)?;
@@ -250,13 +270,21 @@ pub fn run(a: RosArgs) -> Result<()> {
     let topics = TopicNames::new(&settings);
     let core = node_core(&a, &settings, &base, replay.as_ref())?;
     let mut t = Transports::open(&a, &settings, &topics, replay.is_none())?;
-    banner(&settings, &core, &topics, &t, replay.is_none(), a.scan);
-
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
     }
+    if a.scan_only {
+        if t.dds.is_none() && t.mcap.is_none() && t.fox.is_none() {
+            return Err(usage("--scan-only publishes location_tag: drop --no-dds, or --record or --foxglove"));
+        }
+        eprintln!("node {}: scanning BLE only, publishing {} (beaconloc_msgs/LocationTag)", settings.namespace, topics.location_tag);
+        let mut src = crate::cmd::ros_scan::ScanSource::start(scan_config(&a, &settings)?, core.beacons(), &settings.params.base_frame, None)?;
+        crate::cmd::ros_scan::publish_only(&mut src, &mut t.sinks(), &topics.location_tag, &stop, a.duration.map(Duration::from_secs_f64))?;
+        return t.close();
+    }
+    banner(&settings, &core, &topics, &t, replay.is_none(), a.scan);
     if let (Some(d), Some(_)) = (&t.dds, &replay) {
         if a.wait_subscribers > 0.0 {
             let n = d.wait_for_pose_subscribers(Duration::from_secs_f64(a.wait_subscribers));
@@ -266,18 +294,7 @@ pub fn run(a: RosArgs) -> Result<()> {
 
     let mut input = t.input.take();
     let mut scanner = match a.scan {
-        true => {
-            let opts = crate::live::ScanOpts {
-                adapter: a.adapter.clone(),
-                passive: a.passive,
-                company: None,
-                group_id: settings.group_id.map(|g| g.to_string()),
-                format: None,
-                no_power_on: false,
-                duration: None,
-            };
-            Some(crate::cmd::ros_scan::ScanSource::start(opts.config(false)?, core.beacons(), &settings.params.base_frame, input.take())?)
-        }
+        true => Some(crate::cmd::ros_scan::ScanSource::start(scan_config(&a, &settings)?, core.beacons(), &settings.params.base_frame, input.take())?),
         false => None,
     };
     let mut amcl = t.amcl.take();

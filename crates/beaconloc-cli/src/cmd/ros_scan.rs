@@ -20,7 +20,7 @@ use beaconloc_bag::msg::beaconloc_msgs::LocationTag;
 use beaconloc_bag::msg::nav_msgs::Odometry;
 use beaconloc_ble::{Scanner, ScanConfig};
 use beaconloc_ros::dds::DdsInput;
-use beaconloc_ros::node::Source;
+use beaconloc_ros::node::{Out, Sink, Source};
 
 use crate::live::{self, BeaconMap};
 
@@ -125,4 +125,31 @@ impl Source for ScanSource {
     fn publishes_tags(&self) -> bool {
         true
     }
+}
+
+/// `--scan-only`: publishes every scanned advertisement of a known beacon
+/// on `topic` through `sinks` until `stop` or `duration`; prints the counts.
+pub fn publish_only(src: &mut ScanSource, sinks: &mut [&mut dyn Sink], topic: &str, stop: &std::sync::atomic::AtomicBool, duration: Option<std::time::Duration>) -> Result<()> {
+    let start = std::time::Instant::now();
+    let (mut tags, mut odom) = (Vec::new(), Vec::new());
+    let mut sent = 0u64;
+    while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
+        src.poll(&mut tags, &mut odom)?;
+        for t in tags.drain(..) {
+            let out = Out::Tag(t);
+            for s in sinks.iter_mut() {
+                s.send(topic, &out)?;
+            }
+            sent += 1;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let c = src.counts();
+    eprintln!(
+        "scanner: {} advertisements of known beacons, {sent} published on {topic}, {} of other senders, {} dropped (the node fell behind)",
+        c.known.load(Ordering::Relaxed),
+        c.unknown.load(Ordering::Relaxed),
+        c.dropped.load(Ordering::Relaxed)
+    );
+    Ok(())
 }

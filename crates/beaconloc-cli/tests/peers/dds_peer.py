@@ -7,10 +7,11 @@ nav_msgs/Odometry and beaconloc_msgs/LocationTag for a robot parked at (2, 3)
 with the exact RSSI of the beacons' models, collects what the node publishes,
 and prints it as JSON.
 
-usage: dds_peer.py --scan-chain BEACONLOC PARAMS.yaml BEACONS.csv READY_FILE SECONDS
+usage: dds_peer.py --scan-chain BEACONLOC PARAMS.yaml BEACONS.csv READY_FILE SECONDS [only]
            (the node scans BLE itself, `ros --scan`: publish odometry for the robot
            parked at the origin of odom, write READY_FILE once matched both ways,
-           collect location_tag and bl_pose for SECONDS)
+           collect location_tag and bl_pose for SECONDS; `only`: the node runs
+           with --scan-only and only location_tag is awaited)
        dds_peer.py [--garbage] BEACONLOC PARAMS.yaml BEACONS.csv
            (--garbage: first publish GARBAGE_PER_TOPIC samples of random bytes, under
            the ROS type names, on location_tag, odom and amcl_pose, from a second
@@ -272,9 +273,10 @@ def send_garbage(wq):
     return {"matched": matched, "sent": sent, "participant": gp, "writers": writers}
 
 
-def scan_chain(exe, params, beacons, ready_file, seconds):
+def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
     seconds = float(seconds)
-    node = subprocess.Popen([exe, "ros", "--scan", "--params", params, "--beacons", beacons, "--duration", str(seconds + 8)],
+    extra = ["--scan-only"] if only == "only" else []
+    node = subprocess.Popen([exe, "ros", "--scan", *extra, "--params", params, "--beacons", beacons, "--duration", str(seconds + 8)],
                             stderr=subprocess.PIPE, text=True)
     dp = DomainParticipant(0)
     wq = Qos(RELIABLE, Policy.History.KeepLast(100), XCDR1)
@@ -284,7 +286,7 @@ def scan_chain(exe, params, beacons, ready_file, seconds):
     pose_r = DataReader(dp, Topic(dp, "rt/beacon_localization/bl_pose", PoseWithCovarianceStamped), qos=rq)
     deadline = time.time() + 30
     while time.time() < deadline:
-        if odom_w.get_matched_subscriptions() and tag_r.get_matched_publications() and pose_r.get_matched_publications():
+        if tag_r.get_matched_publications() and (only == "only" or (odom_w.get_matched_subscriptions() and pose_r.get_matched_publications())):
             break
         time.sleep(0.05)
     else:
@@ -325,7 +327,7 @@ def scan_chain(exe, params, beacons, ready_file, seconds):
 
 def main():
     if sys.argv[1] == "--scan-chain":
-        return scan_chain(*sys.argv[2:7])
+        return scan_chain(*sys.argv[2:8])
     if sys.argv[1] == "--replay":
         return replay(sys.argv[2], sys.argv[3])
     if sys.argv[1] == "--supervise":
