@@ -582,3 +582,53 @@ fn supervise_without_dds_is_a_usage_error() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("needs DDS"));
 }
+
+/// Stand-ins for the `launch` modules a ROS 2 install provides, enough to
+/// run the bringup launch file's logic: it yields the command it starts.
+const LAUNCH_STUB: &str = r#"
+import json, runpy, sys, types
+class LaunchConfiguration:
+    def __init__(self, name): self.name = name
+    def perform(self, context): return context[self.name]
+class DeclareLaunchArgument:
+    def __init__(self, name, default_value=None, description=""): self.name, self.default = name, default_value
+class ExecuteProcess:
+    def __init__(self, cmd, **kw): self.cmd = cmd
+class OpaqueFunction:
+    def __init__(self, function): self.function = function
+class LaunchDescription:
+    def __init__(self, entities): self.entities = entities
+launch = types.ModuleType("launch"); launch.LaunchDescription = LaunchDescription
+actions = types.ModuleType("launch.actions")
+actions.DeclareLaunchArgument, actions.ExecuteProcess, actions.OpaqueFunction = DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+subs = types.ModuleType("launch.substitutions"); subs.LaunchConfiguration = LaunchConfiguration
+sys.modules.update({"launch": launch, "launch.actions": actions, "launch.substitutions": subs})
+ld = runpy.run_path(sys.argv[1])["generate_launch_description"]()
+context = {e.name: e.default for e in ld.entities if isinstance(e, DeclareLaunchArgument)}
+context.update(json.loads(sys.argv[2]))
+fn = [e for e in ld.entities if isinstance(e, OpaqueFunction)][0]
+print(json.dumps(fn.function(context)[0].cmd))
+"#;
+
+#[test]
+fn the_bringup_package_parameters_load_and_its_launch_file_starts_a_valid_command() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let bringup = root.join("ros/beaconloc_bringup");
+    let params = bringup.join("config/robot.yaml");
+    beaconloc_ros::params::NodeParams::from_yaml_file(&params).unwrap().validate().unwrap();
+    let launch = bringup.join("launch/beaconloc.launch.py");
+    let beacons = root.join("examples/example-scenario/beacons.csv");
+    for (scan, want_scan) in [("false", false), ("true", true)] {
+        let args = serde_json::json!({"beacons_file": beacons, "scan": scan, "beaconloc": env!("CARGO_BIN_EXE_beaconloc")});
+        let out = Command::new("python3").args(["-c", LAUNCH_STUB]).arg(&launch).arg(args.to_string()).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let cmd: Vec<String> = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(cmd[1..3], ["ros", "--params"]);
+        assert_eq!(Path::new(&cmd[3]).canonicalize().unwrap(), params.canonicalize().unwrap(), "the package's own parameters by default");
+        assert_eq!(cmd.contains(&"--scan".to_string()), want_scan, "{cmd:?}");
+        // Every flag it passes is one the node knows (clap stops at --help
+        // only after the flags before it parsed).
+        let check = Command::new(&cmd[0]).args(&cmd[1..]).arg("--help").output().unwrap();
+        assert!(check.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&check.stderr));
+    }
+}
