@@ -178,6 +178,31 @@ fn live_over_dds_with_cyclonedds() {
 }
 
 #[test]
+fn an_initialpose_from_the_peer_moves_the_filter_and_bad_ones_are_refused() {
+    let Some(py) = python() else { return };
+    let v = live_peer(&py, &["--initialpose"], "    method: pf\n    filter: ab\n    group_id: 7\n");
+    let log = v["node_stderr"].as_str().unwrap();
+    assert_eq!(v["node_exit"], 0, "{log}");
+    assert!(log.contains("3 initialpose received, 1 applied, 2 refused"), "{log}");
+    let sent = &v["initialpose_sent"][0];
+    let t_init = sent[0].as_f64().unwrap() + sent[1].as_f64().unwrap() * 1e-9;
+    let poses: Vec<(f64, f64, f64)> = v["poses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap() + p[1].as_f64().unwrap() * 1e-9, p[3].as_f64().unwrap(), p[4].as_f64().unwrap()))
+        .collect();
+    let dist = |p: &(f64, f64, f64), x: f64, y: f64| ((p.1 - x).powi(2) + (p.2 - y).powi(2)).sqrt();
+    // Before: at the robot, (2, 3), as the RSSI says. The first estimate after
+    // the initial pose: at it, (5, 5), 3.6 m away.
+    let before: Vec<_> = poses.iter().filter(|p| p.0 < t_init).collect();
+    let after: Vec<_> = poses.iter().filter(|p| p.0 > t_init).collect();
+    assert!(!before.is_empty() && !after.is_empty(), "{poses:?}");
+    assert!(dist(before.last().unwrap(), 2.0, 3.0) < 1.0, "{poses:?}");
+    assert!(dist(after[0], 5.0, 5.0) < 0.5, "first pose after the initial pose {:?}, all {poses:?}", after[0]);
+}
+
+#[test]
 fn garbage_on_every_subscribed_topic_is_counted_and_never_stops_the_node() {
     let Some(py) = python() else { return };
     let v = live_peer(&py, &["--garbage"], "    method: pf\n    filter: ab\n    group_id: 7\n    supervise: true\n");

@@ -86,6 +86,13 @@ pub struct NodeStats {
     /// [`beaconloc::MAX_COORD_M`] (skipped; other bad values are counted
     /// by the supervisor).
     pub bad_amcl_poses: usize,
+    /// `/initialpose` messages received (live, supervisor off).
+    pub initial_poses: usize,
+    /// ... refused: a frame other than the map frame, a stamp that is not
+    /// a finite time, a position beyond [`beaconloc::MAX_COORD_M`], a
+    /// covariance that is not finite and positive semi-definite, or a
+    /// method without particles.
+    pub bad_initial_poses: usize,
 }
 
 /// A coordinate a robot can be at: finite and within
@@ -262,6 +269,31 @@ impl NodeCore {
             method: "amcl".into(),
             covariance: Some(beaconloc::Cov2 { xx: c[0], yy: c[7], xy: c[1] }),
         });
+    }
+
+    /// An `/initialpose` (rviz's "2D Pose Estimate", or an operator): the
+    /// particle filter's particles drawn anew around it, with its x-y
+    /// covariance (entries 0, 1, 6, 7) and heading variance (35), as
+    /// nav2_amcl's `handleInitialPose` reads them. Whether it was applied;
+    /// a refused one is counted in [`NodeStats::bad_initial_poses`].
+    pub fn push_initial_pose(&mut self, m: &PoseWithCovarianceStamped) -> bool {
+        self.stats.initial_poses += 1;
+        let p = &m.pose.pose;
+        let c = &m.pose.covariance;
+        let frame_ok = m.header.frame_id.is_empty() || m.header.frame_id.trim_start_matches('/') == self.settings.params.map_frame;
+        let ok = frame_ok
+            && m.header.stamp.nanosec < 1_000_000_000
+            && near(p.position.x)
+            && near(p.position.y)
+            && p.orientation.yaw().is_some_and(|theta| {
+                let cov = beaconloc::Cov2 { xx: c[0], yy: c[7], xy: c[1] };
+                // A covariance that is not symmetric is not one.
+                c[1] == c[6] && self.locator.set_pose(Pose2::new(p.position.x, p.position.y, theta), cov, c[35]).unwrap_or(false)
+            });
+        if !ok {
+            self.stats.bad_initial_poses += 1;
+        }
+        ok
     }
 
     /// Gives an estimate of the node's to the supervisor, with the

@@ -81,6 +81,7 @@ pub enum InputMode {
 pub struct DdsInput {
     tag_in: Option<Subscription<LocationTag>>,
     odom_in: Subscription<Odometry>,
+    initial_in: Option<Subscription<PoseWithCovarianceStamped>>,
     undecodable: Undecodable,
 }
 
@@ -94,6 +95,8 @@ pub struct Undecodable {
     pub odom: usize,
     /// On `amcl_pose` (supervisor on).
     pub amcl_pose: usize,
+    /// On `/initialpose` (supervisor off).
+    pub initialpose: usize,
 }
 
 /// Most samples taken from one subscription in one poll: a flood on one
@@ -173,7 +176,12 @@ impl DdsNode {
                     _ => (None, Some(subscription(&mut node, &topics.location_tag, best_effort(100))?)),
                 };
                 let odom_in = subscription(&mut node, &topics.odom, best_effort(50))?;
-                (tag, Some(DdsInput { tag_in, odom_in, undecodable: Undecodable::default() }))
+                // The supervisor publishes /initialpose for AMCL; it must not read its own.
+                let initial_in = match settings.supervisor {
+                    None => Some(subscription(&mut node, &topics.initialpose, best_effort(10))?),
+                    Some(_) => None,
+                };
+                (tag, Some(DdsInput { tag_in, odom_in, initial_in, undecodable: Undecodable::default() }))
             }
         };
         let initialpose = match settings.supervisor {
@@ -238,6 +246,13 @@ impl Source for DdsInput {
             take_all(sub, tags, &mut self.undecodable.location_tag);
         }
         take_all(&self.odom_in, odom, &mut self.undecodable.odom);
+        Ok(())
+    }
+
+    fn poll_initial_poses(&mut self, poses: &mut Vec<PoseWithCovarianceStamped>) -> Result<()> {
+        if let Some(sub) = &self.initial_in {
+            take_all(sub, poses, &mut self.undecodable.initialpose);
+        }
         Ok(())
     }
 }

@@ -231,6 +231,12 @@ pub trait Source {
     /// Appends the advertisements and odometry received since the last call.
     fn poll(&mut self, tags: &mut Vec<LocationTag>, odom: &mut Vec<Odometry>) -> Result<()>;
 
+    /// Appends the `/initialpose` messages received since the last call
+    /// (none by default).
+    fn poll_initial_poses(&mut self, _poses: &mut Vec<PoseWithCovarianceStamped>) -> Result<()> {
+        Ok(())
+    }
+
     /// Whether the advertisements are the node's own (its scanner's), to
     /// be published on `location_tag` for other nodes; those of the ROS
     /// graph (the default) are not published again.
@@ -438,9 +444,15 @@ impl<'a> Node<'a> {
         let (mut tags, mut odom) = (Vec::new(), Vec::new());
         let mut est = Vec::new();
         let mut pending: Vec<(i64, u8, Ev)> = Vec::new();
+        let mut initial = Vec::new();
         while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
             source.poll(&mut tags, &mut odom)?;
             self.poll_amcl()?;
+            // A command, applied when it arrives.
+            source.poll_initial_poses(&mut initial)?;
+            for m in initial.drain(..) {
+                self.core.push_initial_pose(&m);
+            }
             if source.publishes_tags() {
                 for t in &tags {
                     self.send(Out::Tag(t.clone()))?;

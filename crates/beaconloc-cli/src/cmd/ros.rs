@@ -235,7 +235,7 @@ fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transpo
     if live && scan {
         eprintln!("scanning BLE here, publishing {} (beaconloc_msgs/LocationTag); subscribed: {} (nav_msgs/Odometry)", topics.location_tag, topics.odom);
     } else if live {
-        eprintln!("subscribed: {} (beaconloc_msgs/LocationTag), {} (nav_msgs/Odometry)", topics.location_tag, topics.odom);
+        eprintln!("subscribed: {} (beaconloc_msgs/LocationTag), {} (nav_msgs/Odometry), {} (geometry_msgs/PoseWithCovarianceStamped)", topics.location_tag, topics.odom, topics.initialpose);
     }
     if let Some(f) = &t.fox {
         eprintln!("foxglove: ws://127.0.0.1:{}", f.port());
@@ -319,7 +319,11 @@ pub fn run(a: RosArgs) -> Result<()> {
         (None, None) => return Err(usage("live input needs DDS: drop --no-dds, or pass --replay")),
     }
     let bad_stamps = node.core().stats().bad_stamps;
+    let (initial, bad_initial) = (node.core().stats().initial_poses, node.core().stats().bad_initial_poses);
     summary(node);
+    if initial > 0 {
+        eprintln!("{initial} initialpose received, {} applied, {bad_initial} refused", initial - bad_initial);
+    }
     if let Some(s) = &scanner {
         let c = s.counts();
         eprintln!(
@@ -336,11 +340,12 @@ pub fn run(a: RosArgs) -> Result<()> {
     };
     undecodable.amcl_pose = amcl.as_ref().map_or(0, |a| a.undecodable());
     eprintln!(
-        "skipped: {bad_stamps} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose)",
-        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose,
+        "skipped: {bad_stamps} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose)",
+        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose + undecodable.initialpose,
         undecodable.location_tag,
         undecodable.odom,
-        undecodable.amcl_pose
+        undecodable.amcl_pose,
+        undecodable.initialpose
     );
     t.close()
 }

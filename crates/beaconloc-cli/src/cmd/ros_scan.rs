@@ -122,6 +122,13 @@ impl Source for ScanSource {
         Ok(())
     }
 
+    fn poll_initial_poses(&mut self, poses: &mut Vec<beaconloc_bag::msg::geometry_msgs::PoseWithCovarianceStamped>) -> beaconloc_ros::Result<()> {
+        match self.odom.as_mut() {
+            Some(o) => o.poll_initial_poses(poses),
+            None => Ok(()),
+        }
+    }
+
     fn publishes_tags(&self) -> bool {
         true
     }

@@ -335,6 +335,9 @@ def main():
     garbage = sys.argv[1] == "--garbage"
     if garbage:
         sys.argv.pop(1)
+    initialpose = sys.argv[1] == "--initialpose"
+    if initialpose:
+        sys.argv.pop(1)
     exe, params, beacons = sys.argv[1:4]
     node = subprocess.Popen([exe, "ros", "--params", params, "--beacons", beacons, "--duration", "30"],
                             stderr=subprocess.PIPE, text=True)
@@ -348,12 +351,15 @@ def main():
     dist_r = DataReader(dp, Topic(dp, "rt/beacon_localization/distances/ab", BeaconDistances), qos=rq)
     tf_r = DataReader(dp, Topic(dp, "rt/tf", TFMessage), qos=rq)
     tfs_r = DataReader(dp, Topic(dp, "rt/tf_static", TFMessage), qos=latched)
+    init_w = DataWriter(dp, Topic(dp, "rt/initialpose", PoseWithCovarianceStamped), qos=wq) if initialpose else None
+    init_sent = []
 
     # The first samples are lost if sent before discovery matches: wait for both directions.
     deadline = time.time() + 30
     while time.time() < deadline:
         if (tag_w.get_matched_subscriptions() and odom_w.get_matched_subscriptions()
-                and pose_r.get_matched_publications() and tfs_r.get_matched_publications()):
+                and pose_r.get_matched_publications() and tfs_r.get_matched_publications()
+                and (init_w is None or init_w.get_matched_subscriptions())):
             break
         time.sleep(0.05)
     else:
@@ -410,6 +416,18 @@ def main():
                                                                 orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov),
                               twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=cov)))
         sent_odom.append([stamp_o.sec, stamp_o.nanosec])
+        if init_w is not None and k == 30:
+            # As rviz's "2D Pose Estimate": map frame, x-y covariance and yaw
+            # variance; then one in the wrong frame and one whose covariance
+            # is not positive semi-definite (both refused).
+            for frame, xy in [("odom", 0.0), ("map", 0.5), ("map", 0.0)]:
+                c = [0.0] * 36
+                c[0] = c[7] = 0.01
+                c[1] = c[6] = xy
+                c[35] = 0.05
+                init_w.write(PoseWithCovarianceStamped(header=Header(stamp=stamp, frame_id=frame), pose=PoseWithCovariance(
+                    pose=Pose(position=Point(x=5.0, y=5.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=c)))
+            init_sent.append([stamp.sec, stamp.nanosec])
         drain()
         time.sleep(0.1)
     end = time.time() + 3
@@ -441,6 +459,7 @@ def main():
         "robot": ROBOT,
         "beacons": BEACONS,
         "garbage": {"matched": junk["matched"], "sent": junk["sent"], "absurd": junk["absurd"]} if junk else None,
+        "initialpose_sent": init_sent,
     }))
 
 

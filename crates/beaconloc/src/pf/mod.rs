@@ -73,4 +73,4 @@ pub use filter::{ParticleFilter, UpdateOutcome};
 pub use gate::UpdateGate;
 pub use particles::Particles;
 pub use recovery::RecoveryAverages;
-pub use source::{GaussianAround, ParticleSource, UniformBox};
+pub use source::{GaussianAround, GaussianCov, ParticleSource, UniformBox};

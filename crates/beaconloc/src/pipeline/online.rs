@@ -340,6 +340,22 @@ impl OnlineLocator {
         &self.models
     }
 
+    /// Re-initializes the particle filter around `pose` with the x-y
+    /// covariance `cov` and heading variance `var_theta_rad2` (an
+    /// `/initialpose`): every particle drawn anew, weights equal. Gives
+    /// `Ok(false)` for methods without particles (nothing to move), an
+    /// error for a pose or covariance [`crate::pf::GaussianCov`] refuses.
+    pub fn set_pose(&mut self, pose: Pose2, cov: crate::Cov2, var_theta_rad2: f64) -> Result<bool> {
+        let src = crate::pf::GaussianCov::new(pose, cov, var_theta_rad2)?;
+        match &mut self.engine {
+            Engine::Pf(p) => {
+                p.pf.init_from_source(&src, &mut p.rng);
+                Ok(true)
+            }
+            Engine::Periodic(_) => Ok(false),
+        }
+    }
+
     /// The particle cloud (particle filter only).
     pub fn particles(&self) -> Option<&Particles> {
         match &self.engine {
