@@ -259,6 +259,12 @@ fn chain_rssi(i: usize, k: usize) -> i16 {
 /// CHAIN_ROUNDS rounds of the three beacons and one unknown locationTAG;
 /// gives the peer's report and the beacons.csv text.
 fn scan_chain(py: &Path, mock_py: &str, dir: &Path, only: bool) -> (serde_json::Value, String) {
+    scan_chain_with(py, mock_py, dir, only, 5.0, "", CHAIN_ROUNDS)
+}
+
+/// [`scan_chain`] for `seconds`, with `extra` parameter lines and `rounds`
+/// rounds of advertisements, 120 ms apart.
+fn scan_chain_with(py: &Path, mock_py: &str, dir: &Path, only: bool, seconds: f64, extra: &str, rounds: usize) -> (serde_json::Value, String) {
     let (ids, at) = (CHAIN_IDS, CHAIN_AT);
     let mut csv = String::from("id,x,y,rssi_at_1m,path_loss_exponent\n");
     for (id, (x, y)) in ids.iter().zip(at) {
@@ -267,7 +273,7 @@ fn scan_chain(py: &Path, mock_py: &str, dir: &Path, only: bool) -> (serde_json::
     let beacons = dir.join("beacons.csv");
     std::fs::write(&beacons, &csv).unwrap();
     let params = dir.join("params.yaml");
-    std::fs::write(&params, "beacon_localization:\n  ros__parameters:\n    method: pf\n    filter: ab\n    group_id: 7\n").unwrap();
+    std::fs::write(&params, format!("beacon_localization:\n  ros__parameters:\n    method: pf\n    filter: ab\n    group_id: 7\n{extra}")).unwrap();
     let cyclone = dir.join("cyclonedds.xml");
     std::fs::write(&cyclone, r#"<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>"#).unwrap();
     let mock = beaconloc_ble::mock::MockBluez::start(mock_py).unwrap();
@@ -277,7 +283,6 @@ fn scan_chain(py: &Path, mock_py: &str, dir: &Path, only: bool) -> (serde_json::
     let other = mock.add_beacon("hci0", "C4:7C:8D:6A:12:09", 0, &frame(9)).unwrap();
     let ready = dir.join("ready");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/dds_peer.py");
-    let seconds = 5.0;
     // The peer and the node in a loopback-only network namespace; the mocked
     // bluetoothd's bus is a socket file, reachable from inside it.
     let peer = Command::new("unshare")
@@ -304,15 +309,19 @@ fn scan_chain(py: &Path, mock_py: &str, dir: &Path, only: bool) -> (serde_json::
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     // And a locationTAG of the same group that is not in beacons.csv.
-    for k in 0..CHAIN_ROUNDS {
+    let mut sent_at = Vec::new();
+    for k in 0..rounds {
         let mut rows: Vec<(String, i16)> = (0..3).map(|i| (paths[i].clone(), chain_rssi(i, k))).collect();
+        sent_at.push(std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64());
         rows.push((other.clone(), -50));
         mock.advertise_many(&rows).unwrap();
         std::thread::sleep(std::time::Duration::from_millis(120));
     }
     let out = peer.wait_with_output().unwrap();
     assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
-    (serde_json::from_slice(&out.stdout).unwrap(), csv)
+    let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    v["advertised_at"] = serde_json::json!(sent_at);
+    (v, csv)
 }
 
 /// Every advertisement of a known beacon reached the peer as a location_tag
@@ -375,6 +384,59 @@ fn the_thesis_chain_live_the_node_scans_publishes_location_tag_and_localizes_wit
     // The node's reorder buffer feeds the samples in locate's order, so every
     // live pose is locate's, bit for bit.
     assert_eq!(same, live.len(), "live {live:?}\noffline {offline:?}");
+    eprintln!("{}", chain_latency(&v));
+}
+
+/// Latency (measured, never asserted: timing on a loaded CI machine says
+/// nothing) of a scan-chain run: from the mock sending the newest
+/// advertisement a pose could use (the last round sent before the pose's
+/// stamp) to the pose's arrival at the peer. It includes the node's reorder
+/// buffer (`tick_latency_s`, 0.2 s) and the wait for the odometry sample
+/// that ticks the filter.
+fn chain_latency(v: &serde_json::Value) -> String {
+    let secs = |sec: &serde_json::Value, ns: &serde_json::Value| sec.as_f64().unwrap() + ns.as_f64().unwrap() * 1e-9;
+    let sent: Vec<f64> = v["advertised_at"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).collect();
+    let poses = v["poses"].as_array().unwrap();
+    let mut lat: Vec<f64> = poses
+        .iter()
+        .filter_map(|p| {
+            let stamp = secs(&p[0], &p[1]);
+            let newest = sent.iter().copied().filter(|s| *s <= stamp).fold(f64::NAN, f64::max);
+            newest.is_finite().then(|| p[4].as_f64().unwrap() - newest)
+        })
+        .collect();
+    let mut age: Vec<f64> = poses.iter().map(|p| p[4].as_f64().unwrap() - secs(&p[0], &p[1])).collect();
+    if lat.is_empty() || age.is_empty() {
+        return "latency: no poses".into();
+    }
+    lat.sort_by(f64::total_cmp);
+    age.sort_by(f64::total_cmp);
+    let q = |v: &[f64], f: f64| v[((v.len() as f64 * f) as usize).min(v.len() - 1)];
+    format!(
+        "latency, advertisement at the mock to bl_pose at the peer: p50 {:.3} s, p99 {:.3} s, max {:.3} s over {} poses; pose age on arrival (arrival - stamp): p50 {:.3} s, p99 {:.3} s",
+        q(&lat, 0.5),
+        q(&lat, 0.99),
+        lat[lat.len() - 1],
+        lat.len(),
+        q(&age, 0.5),
+        q(&age, 0.99)
+    )
+}
+
+/// The latency of the live chain at 2000 particles, the filter ticking on
+/// every odometry sample (10 Hz; `update_max_interval_s: 0.1`), over a
+/// minute. Run by hand, not in CI (it only prints):
+/// `cargo test --release -p beaconloc-cli --features ros --test ros -- --ignored latency --nocapture`
+#[test]
+#[ignore = "a measurement, run by hand (a minute): prints the latency"]
+fn latency_of_the_thesis_chain_at_2000_particles() {
+    let Some(py) = python() else { return };
+    let Some(mock_py) = beaconloc_ble::mock::tools_or_skip("latency_of_the_thesis_chain") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (v, _) = scan_chain_with(&py, &mock_py, dir.path(), false, 60.0, "    particles: 2000\n    update_max_interval_s: 0.1\n", 480);
+    let log = v["node_stderr"].as_str().unwrap();
+    assert_eq!(v["node_exit"], 0, "{log}");
+    eprintln!("{}", chain_latency(&v));
 }
 
 #[test]

@@ -295,23 +295,33 @@ def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
     open(ready_file, "w").write("ready\n")
     tags, poses, sent_odom = [], [], []
     cov = [0.0] * 36
+    arrivals = []
+
+    def drain():
+        tags.extend(t for t in tag_r.take(N=1000) if isinstance(t, LocationTag))
+        got = [p for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped)]
+        poses.extend(got)
+        arrivals.extend(time.time() for _ in got)
+
     end = time.time() + seconds
+    next_odom = time.time()
     while time.time() < end:
         now = time.time()
-        stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
-        odom_w.write(Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link",
-                              pose=PoseWithCovariance(pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
-                                                                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov),
-                              twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=cov)))
-        sent_odom.append([stamp.sec, stamp.nanosec])
-        tags.extend(t for t in tag_r.take(N=1000) if isinstance(t, LocationTag))
-        poses.extend(p for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
-        time.sleep(0.1)
+        if now >= next_odom:
+            next_odom += 0.1
+            stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
+            odom_w.write(Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link",
+                                  pose=PoseWithCovariance(pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
+                                                                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov),
+                                  twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=cov)))
+            sent_odom.append([stamp.sec, stamp.nanosec])
+        # Poses taken every 2 ms: their arrival times are the latency measurement's.
+        drain()
+        time.sleep(0.002)
     end = time.time() + 2
     while time.time() < end:
-        tags.extend(t for t in tag_r.take(N=1000) if isinstance(t, LocationTag))
-        poses.extend(p for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
-        time.sleep(0.05)
+        drain()
+        time.sleep(0.002)
     node.send_signal(2)
     try:
         _, err = node.communicate(timeout=20)
@@ -321,7 +331,7 @@ def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
     print(json.dumps({
         "node_exit": node.returncode, "node_stderr": err, "sent_odom": sent_odom,
         "tags": [[t.header.stamp.sec, t.header.stamp.nanosec, t.header.frame_id, t.tag_id, t.group_id, t.rssi] for t in tags],
-        "poses": [[p.header.stamp.sec, p.header.stamp.nanosec, p.pose.pose.position.x, p.pose.pose.position.y] for p in poses],
+        "poses": [[p.header.stamp.sec, p.header.stamp.nanosec, p.pose.pose.position.x, p.pose.pose.position.y, a] for p, a in zip(poses, arrivals)],
     }))
 
 
