@@ -46,3 +46,48 @@ pub fn map(data: &[u8]) {
         assert!(g.resolution_m().is_finite() && g.resolution_m() > 0.0);
     }
 }
+
+/// The scenario files read from a folder by path rather than from bytes:
+/// radiomap.csv (against [`BEACONS`]), poses.csv, amcl_poses.csv and
+/// scenario.yaml (both its readers). The first byte picks the file; the
+/// rest is written to it in a folder of this process's own. An error or a
+/// value within the format's bounds, never a panic.
+pub fn other_file(data: &[u8]) {
+    use std::sync::OnceLock;
+    static DIR: OnceLock<std::path::PathBuf> = OnceLock::new();
+    let Some((&pick, body)) = data.split_first() else { return };
+    let dir = DIR.get_or_init(|| {
+        let d = std::env::temp_dir().join(format!("beaconloc-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    });
+    const NAMES: [&str; 4] = ["radiomap.csv", "poses.csv", "amcl_poses.csv", "scenario.yaml"];
+    let name = NAMES[pick as usize % NAMES.len()];
+    for n in NAMES {
+        let _ = std::fs::remove_file(dir.join(n));
+    }
+    std::fs::write(dir.join(name), body).unwrap();
+    let near = |v: f64| v.is_finite() && v.abs() <= beaconloc::MAX_COORD_M;
+    match name {
+        "radiomap.csv" => {
+            let beacons = beaconloc_io::read_scenario_bytes(&[("beacons.csv", BEACONS)]).unwrap().0.beacons;
+            if let Ok((map, _)) = beaconloc_io::read_radiomap(&dir.join(name), &beacons) {
+                assert!(map.resolution_m.is_finite() && map.resolution_m > 0.0);
+            }
+        }
+        "poses.csv" => {
+            if let Ok(p) = beaconloc_io::read_poses(&dir.join(name)) {
+                assert!(p.iter().all(|e| e.t_s.is_finite() && e.x_m.is_finite() && e.y_m.is_finite()));
+            }
+        }
+        "amcl_poses.csv" => {
+            if let Ok(Some(p)) = beaconloc_io::read_scenario_amcl_poses(dir) {
+                assert!(p.iter().all(|e| e.t_s.is_finite() && near(e.x_m) && near(e.y_m)));
+            }
+        }
+        _ => {
+            let _ = beaconloc_io::read_meta(dir);
+            let _ = beaconloc_io::read_sim_meta(dir);
+        }
+    }
+}

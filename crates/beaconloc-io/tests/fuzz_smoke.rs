@@ -84,3 +84,21 @@ fn mutated_maps_read_within_bounds_or_are_errors() {
     let e = beaconloc_io::read_map_bytes(yaml, b"P5\n100000 100000\n255\n\0\0", Path::new("m/map.yaml")).unwrap_err().to_string();
     assert!(e.contains("more than a map may have"), "{e}");
 }
+
+#[test]
+fn mutated_files_read_by_path_are_errors_or_within_bounds() {
+    let dir = root().join("crates/beaconloc-io/fuzz/seeds/other_files");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    paths.sort();
+    assert_eq!(paths.len(), 4);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(18);
+    for p in paths {
+        let seed = std::fs::read(&p).unwrap();
+        checks::other_file(&seed);
+        for _ in 0..300 {
+            let mut m = mutate(&seed[1..], &mut rng);
+            m.insert(0, seed[0]);
+            checks::other_file(&m);
+        }
+    }
+}
