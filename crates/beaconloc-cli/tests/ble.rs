@@ -146,17 +146,34 @@ fn scan_shows_a_table_of_beacons() {
     assert_eq!(number_before(&err, " advertisements received"), 21, "{err}");
 }
 
-#[test]
-fn record_appends_rssi_and_raw_log_and_never_clobbers() {
-    let Some(py) = tools_or_skip("record_appends_rssi_and_raw_log_and_never_clobbers") else { return };
+/// What the record tests share: a temporary folder with `rec` (the
+/// recording, not yet made) and a beacons.csv of two locationTAG beacons,
+/// and the mock with an adapter and those two beacons (their D-Bus paths).
+struct RecordSetup {
+    dir: tempfile::TempDir,
+    rec: std::path::PathBuf,
+    beacons: std::path::PathBuf,
+    mock: MockBluez,
+    a: String,
+    b: String,
+}
+
+fn record_setup(py: &str) -> RecordSetup {
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("rec");
     let beacons = dir.path().join("beacons.csv");
     std::fs::write(&beacons, "id,x,y\nC4:7C:8D:6A:12:01,0,0\nC4:7C:8D:6A:12:02,5,0\n").unwrap();
-    let mock = MockBluez::start(&py).unwrap();
+    let mock = MockBluez::start(py).unwrap();
     mock.add_adapter("hci0").unwrap();
     let a = mock.add_beacon("hci0", "C4:7C:8D:6A:12:01", 0, &tag(1)).unwrap();
     let b = mock.add_beacon("hci0", "C4:7C:8D:6A:12:02", 0, &tag(2)).unwrap();
+    RecordSetup { dir, rec, beacons, mock, a, b }
+}
+
+#[test]
+fn record_appends_rssi_and_raw_log_and_never_clobbers() {
+    let Some(py) = tools_or_skip("record_appends_rssi_and_raw_log_and_never_clobbers") else { return };
+    let RecordSetup { dir: _dir, rec, beacons, mock, a, b } = record_setup(&py);
     let other = mock.add_device("hci0", "AA:00:00:00:00:01", "phone", 0, Some((0x004C, vec![0x10, 0x05, 1, 2, 3, 4, 5])), None).unwrap();
     for round in 0..2 {
         let mut run = Running::spawn(on_bus(bin().arg("record").arg(&rec).arg("--beacons").arg(&beacons).args(["--duration", "4"]), &mock));
@@ -192,14 +209,7 @@ fn record_appends_rssi_and_raw_log_and_never_clobbers() {
 #[test]
 fn record_killed_by_sigkill_loses_at_most_the_last_second_and_its_files_load() {
     let Some(py) = tools_or_skip("record_killed_by_sigkill_loses_at_most_the_last_second_and_its_files_load") else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let rec = dir.path().join("rec");
-    let beacons = dir.path().join("beacons.csv");
-    std::fs::write(&beacons, "id,x,y\nC4:7C:8D:6A:12:01,0,0\nC4:7C:8D:6A:12:02,5,0\n").unwrap();
-    let mock = MockBluez::start(&py).unwrap();
-    mock.add_adapter("hci0").unwrap();
-    let a = mock.add_beacon("hci0", "C4:7C:8D:6A:12:01", 0, &tag(1)).unwrap();
-    let b = mock.add_beacon("hci0", "C4:7C:8D:6A:12:02", 0, &tag(2)).unwrap();
+    let RecordSetup { dir: _dir, rec, beacons, mock, a, b } = record_setup(&py);
     let mut run = Running::spawn(on_bus(bin().arg("record").arg(&rec).arg("--beacons").arg(&beacons).args(["--duration", "120"]), &mock));
     run.wait_for("recording into", Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(300));

@@ -180,6 +180,26 @@ BEACONS = {"A": (0.0, 0.0), "B": (6.0, 0.0), "C": (0.0, 6.0)}
 ROBOT = (2.0, 3.0)
 
 
+def odometry(stamp, x=0.0, qw=1.0):
+    """nav_msgs/Odometry at (x, 0) with orientation (0, 0, 0, qw), zero covariances."""
+    zero = [0.0] * 36
+    return Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link",
+                    pose=PoseWithCovariance(pose=Pose(position=Point(x=x, y=0.0, z=0.0),
+                                                      orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=qw)), covariance=zero),
+                    twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=zero))
+
+
+def stop(node):
+    """Ctrl-C to the node, then its stderr (killed if it does not end in 20 s)."""
+    node.send_signal(2)
+    try:
+        _, err = node.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        _, err = node.communicate()
+    return err
+
+
 def rssi_at(b):
     d = math.dist(BEACONS[b], ROBOT)
     return -59.0 - 20.0 * math.log10(d)
@@ -294,7 +314,6 @@ def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
         raise SystemExit("no DDS match with the node within 30 s: " + node.stderr.read())
     open(ready_file, "w").write("ready\n")
     tags, poses, sent_odom = [], [], []
-    cov = [0.0] * 36
     arrivals = []
 
     def drain():
@@ -310,10 +329,7 @@ def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
         if now >= next_odom:
             next_odom += 0.1
             stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
-            odom_w.write(Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link",
-                                  pose=PoseWithCovariance(pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
-                                                                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov),
-                                  twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=cov)))
+            odom_w.write(odometry(stamp))
             sent_odom.append([stamp.sec, stamp.nanosec])
         # Poses taken every 2 ms: their arrival times are the latency measurement's.
         drain()
@@ -322,12 +338,7 @@ def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
     while time.time() < end:
         drain()
         time.sleep(0.002)
-    node.send_signal(2)
-    try:
-        _, err = node.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        node.kill()
-        _, err = node.communicate()
+    err = stop(node)
     print(json.dumps({
         "node_exit": node.returncode, "node_stderr": err, "sent_odom": sent_odom,
         "tags": [[t.header.stamp.sec, t.header.stamp.nanosec, t.header.frame_id, t.tag_id, t.group_id, t.rssi] for t in tags],
@@ -389,13 +400,9 @@ def main():
         for _ in range(10):
             tag_w.write(LocationTag(header=Header(stamp=Time(sec=good.sec, nanosec=1_500_000_000), frame_id="base_link"),
                                     tag_id="A", group_id=7, rssi=-60.0))
-        zero = [0.0] * 36
         for x, qw in [(1e308, 1.0), (0.0, 0.0)]:
             for _ in range(10):
-                odom_w.write(Odometry(header=Header(stamp=good, frame_id="odom"), child_frame_id="base_link",
-                                      pose=PoseWithCovariance(pose=Pose(position=Point(x=x, y=0.0, z=0.0),
-                                                                        orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=qw)), covariance=zero),
-                                      twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=zero)))
+                odom_w.write(odometry(good, x=x, qw=qw))
                 time.sleep(0.002)
         junk["absurd"] = {"location_tag_rssi": 40, "location_tag_stamp": 10, "odom": 20}
         time.sleep(0.3)
@@ -410,7 +417,6 @@ def main():
         tfs.extend(t for t in tf_r.take(N=1000) if isinstance(t, TFMessage))
         tf_static.extend(t for t in tfs_r.take(N=100) if isinstance(t, TFMessage))
 
-    cov = [0.0] * 36
     for k in range(60):
         now = time.time()
         stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
@@ -421,10 +427,7 @@ def main():
         tag_w.write(LocationTag(header=Header(stamp=stamp, frame_id="base_link"), tag_id="ZZ", group_id=7, rssi=-50.0))
         # Stamp the odometry just after the tags, so a tick uses them.
         stamp_o = Time(sec=stamp.sec, nanosec=stamp.nanosec + 1000 if stamp.nanosec < 999_000_000 else stamp.nanosec)
-        odom_w.write(Odometry(header=Header(stamp=stamp_o, frame_id="odom"), child_frame_id="base_link",
-                              pose=PoseWithCovariance(pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
-                                                                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)), covariance=cov),
-                              twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=cov)))
+        odom_w.write(odometry(stamp_o))
         sent_odom.append([stamp_o.sec, stamp_o.nanosec])
         if init_w is not None and k == 30:
             # As rviz's "2D Pose Estimate": map frame, x-y covariance and yaw
@@ -444,12 +447,7 @@ def main():
     while time.time() < end:
         drain()
         time.sleep(0.05)
-    node.send_signal(2)
-    try:
-        _, err = node.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        node.kill()
-        _, err = node.communicate()
+    err = stop(node)
 
     def tr(t):
         return [t.header.frame_id, t.child_frame_id, t.transform.translation.x, t.transform.translation.y,
