@@ -397,12 +397,15 @@ fn chain_latency(v: &serde_json::Value) -> String {
     let secs = |sec: &serde_json::Value, ns: &serde_json::Value| sec.as_f64().unwrap() + ns.as_f64().unwrap() * 1e-9;
     let sent: Vec<f64> = v["advertised_at"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).collect();
     let poses = v["poses"].as_array().unwrap();
+    // Poses while the mock advertises (after it stops, the newest
+    // advertisement only gets older).
+    let last_sent = sent.iter().copied().fold(f64::NAN, f64::max);
     let mut lat: Vec<f64> = poses
         .iter()
         .filter_map(|p| {
             let stamp = secs(&p[0], &p[1]);
             let newest = sent.iter().copied().filter(|s| *s <= stamp).fold(f64::NAN, f64::max);
-            newest.is_finite().then(|| p[4].as_f64().unwrap() - newest)
+            (newest.is_finite() && stamp <= last_sent + 0.12).then(|| p[4].as_f64().unwrap() - newest)
         })
         .collect();
     let mut age: Vec<f64> = poses.iter().map(|p| p[4].as_f64().unwrap() - secs(&p[0], &p[1])).collect();
