@@ -55,6 +55,7 @@ pub use radiomap::{read_radiomap, read_scenario_radiomap, write_radiomap, RADIOM
 pub use meta::{read_meta, write_meta, ScenarioMeta, META_FILE};
 pub use read::{
     read_beacons, read_calibration, read_fingerprints, read_odom, read_poses, read_rssi, read_scenario, read_scenario_bytes, read_truth,
+    MAX_PATH_LOSS_EXPONENT,
 };
 pub use report::LoadReport;
 pub use scans::{read_scans, read_scenario_amcl_poses, write_scans, AMCL_POSES_FILE, SCANS_FILE};
