@@ -77,7 +77,7 @@ pub fn other_file(data: &[u8]) {
         }
         "poses.csv" => {
             if let Ok(p) = beaconloc_io::read_poses(&dir.join(name)) {
-                assert!(p.iter().all(|e| e.t_s.is_finite() && e.x_m.is_finite() && e.y_m.is_finite()));
+                assert!(p.iter().all(|e| e.t_s.is_finite() && near(e.x_m) && near(e.y_m)));
             }
         }
         "amcl_poses.csv" => {

@@ -642,8 +642,10 @@ pub fn read_poses(path: &Path) -> Result<Vec<PoseEstimate>> {
     let mut out = Vec::new();
     while let Some(row) = tab.next_row()? {
         let t_s = row.number(t)?;
-        let x_m = row.number(x)?;
-        let y_m = row.number(y)?;
+        // Within the bounds of every other file: 1e300 would overflow the
+        // squared errors `evaluate` takes.
+        let x_m = row.coordinate(x)?;
+        let y_m = row.coordinate(y)?;
         let theta_rad = row.optional_number(Some(theta))?;
         let method = row.non_empty(method, "a method label")?.to_string();
         let values = [

@@ -91,6 +91,11 @@ fn mutated_files_read_by_path_are_errors_or_within_bounds() {
     let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     paths.sort();
     assert_eq!(paths.len(), 4);
+    // What the fuzzer found: an amcl_poses.csv pose at 2e52 m read (it is
+    // refused now, as in every other file).
+    for e in std::fs::read_dir(root().join("crates/beaconloc-io/fuzz/regressions/other_files")).unwrap() {
+        checks::other_file(&std::fs::read(e.unwrap().path()).unwrap());
+    }
     let mut rng = rand::rngs::StdRng::seed_from_u64(18);
     for p in paths {
         let seed = std::fs::read(&p).unwrap();
