@@ -50,8 +50,8 @@ pub fn write_radiomap(path: &Path, map: &RssiMap, beacons: &[Beacon]) -> Result<
                     let i = iy * map.width + ix;
                     let fields = [
                         beacon.id.0.clone(),
-                        w.num("x", c.x)?,
-                        w.num("y", c.y)?,
+                        w.coord("x", c.x)?,
+                        w.coord("y", c.y)?,
                         w.num("mean_dbm", mean[i] as f64)?,
                         w.num("sd_db", sd[i] as f64)?,
                         w.num("p_heard", p[i] as f64)?,

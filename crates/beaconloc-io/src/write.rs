@@ -60,6 +60,15 @@ impl RowWriter {
         }
     }
 
+    /// A coordinate: finite and within [`beaconloc::MAX_COORD_M`], the
+    /// bound every reader applies.
+    pub(crate) fn coord(&self, column: &str, x: f64) -> Result<String> {
+        if x.abs() > beaconloc::MAX_COORD_M {
+            return Err(self.refuse(column, format!("{x:e} m: beyond {} m, the largest coordinate the readers accept", beaconloc::MAX_COORD_M)));
+        }
+        self.num(column, x)
+    }
+
     fn opt_num(&self, column: &str, x: Option<f64>) -> Result<String> {
         x.map_or_else(|| Ok(String::new()), |x| self.num(column, x))
     }
@@ -153,7 +162,7 @@ pub fn write_fingerprints(path: &Path, beacons: &[Beacon], rows: &[beaconloc::Fi
     write_atomic(path, &["x", "y", "beacon", "rssi"], |w| {
         let ids = check_beacon_ids(w, beacons)?;
         for f in rows {
-            let row = [w.num("x", f.x_m)?, w.num("y", f.y_m)?, beacon_id(w, &ids, f.beacon)?.to_string(), w.num("rssi", f.rssi_dbm)?];
+            let row = [w.coord("x", f.x_m)?, w.coord("y", f.y_m)?, beacon_id(w, &ids, f.beacon)?.to_string(), w.num("rssi", f.rssi_dbm)?];
             w.row(&row)?;
         }
         Ok(())
@@ -211,7 +220,7 @@ fn prepare_beacons(path: &Path, beacons: &[Beacon]) -> Result<Prepared> {
         }
         check_beacon_ids(w, beacons)?;
         for b in beacons {
-            let mut row = vec![b.id.0.clone(), w.num("x", b.position.x)?, w.num("y", b.position.y)?];
+            let mut row = vec![b.id.0.clone(), w.coord("x", b.position.x)?, w.coord("y", b.position.y)?];
             if has_z {
                 row.push(w.opt_num("z", b.z_m)?);
             }
@@ -220,6 +229,14 @@ fn prepare_beacons(path: &Path, beacons: &[Beacon]) -> Result<Prepared> {
                     Some(m) => {
                         if let Err(e) = PathLossModel::new(m.rssi_at_1m_dbm, m.path_loss_exponent) {
                             return Err(w.refuse("path_loss_exponent", format!("an invalid model: {e}")));
+                        }
+                        // The bounds read_beacons applies.
+                        let (lo, hi) = beaconloc::RSSI_RANGE_DBM;
+                        if !(lo..=hi).contains(&m.rssi_at_1m_dbm) {
+                            return Err(w.refuse("rssi_at_1m", format!("{} dBm: outside [{lo}, {hi}], what a BLE receiver can report", m.rssi_at_1m_dbm)));
+                        }
+                        if m.path_loss_exponent > crate::MAX_PATH_LOSS_EXPONENT {
+                            return Err(w.refuse("path_loss_exponent", format!("{}: above {}", m.path_loss_exponent, crate::MAX_PATH_LOSS_EXPONENT)));
                         }
                         row.push(w.num("rssi_at_1m", m.rssi_at_1m_dbm)?);
                         row.push(w.num("path_loss_exponent", m.path_loss_exponent)?);
@@ -310,7 +327,7 @@ fn prepare_all(dir: &Path, s: &Scenario, prepared: &mut Vec<Prepared>, stale: &m
         prepared.push(prepare(&path, &["t", "x", "y", "theta"], |w| {
             for o in &s.odom {
                 let p = o.pose_in_odom;
-                let row = [w.num("t", o.t_s)?, w.num("x", p.x)?, w.num("y", p.y)?, w.num("theta", p.theta)?];
+                let row = [w.num("t", o.t_s)?, w.coord("x", p.x)?, w.coord("y", p.y)?, w.num("theta", p.theta)?];
                 w.row(&row)?;
             }
             Ok(())
@@ -325,7 +342,7 @@ fn prepare_all(dir: &Path, s: &Scenario, prepared: &mut Vec<Prepared>, stale: &m
         let header: &[&str] = if has_theta { &["t", "x", "y", "theta"] } else { &["t", "x", "y"] };
         prepared.push(prepare(&path, header, |w| {
             for r in &s.truth {
-                let mut row = vec![w.num("t", r.t_s)?, w.num("x", r.x_m)?, w.num("y", r.y_m)?];
+                let mut row = vec![w.num("t", r.t_s)?, w.coord("x", r.x_m)?, w.coord("y", r.y_m)?];
                 if has_theta {
                     row.push(w.opt_num("theta", r.theta_rad)?);
                 }
@@ -360,8 +377,8 @@ fn prepare_all(dir: &Path, s: &Scenario, prepared: &mut Vec<Prepared>, stale: &m
         prepared.push(prepare(&path, &["x", "y", "beacon", "rssi"], |w| {
             for f in &s.fingerprints {
                 let row = [
-                    w.num("x", f.x_m)?,
-                    w.num("y", f.y_m)?,
+                    w.coord("x", f.x_m)?,
+                    w.coord("y", f.y_m)?,
                     beacon_id(w, &ids, f.beacon)?.to_string(),
                     w.num("rssi", f.rssi_dbm)?,
                 ];
@@ -398,8 +415,8 @@ pub fn write_poses(path: &Path, poses: &[PoseEstimate]) -> Result<()> {
         for p in poses {
             let mut row = vec![
                 w.num("t", p.t_s)?,
-                w.num("x", p.x_m)?,
-                w.num("y", p.y_m)?,
+                w.coord("x", p.x_m)?,
+                w.coord("y", p.y_m)?,
                 w.opt_num("theta", p.theta_rad)?,
                 w.text("method", &p.method)?.to_string(),
             ];

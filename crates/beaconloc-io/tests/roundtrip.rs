@@ -50,7 +50,7 @@ fn beacon(i: usize) -> impl Strategy<Value = Beacon> {
         coord(),
         coord(),
         proptest::option::of(coord()),
-        proptest::option::of((finite(), positive())),
+        proptest::option::of((rssi(), positive().prop_filter("an exponent", |n| *n <= beaconloc_io::MAX_PATH_LOSS_EXPONENT))),
     )
         .prop_map(move |(name, x, y, z_m, model)| Beacon {
             id: BeaconId(format!("b{i}|{name}|")),
@@ -104,8 +104,8 @@ fn scenario() -> impl Strategy<Value = Scenario> {
 fn pose() -> impl Strategy<Value = PoseEstimate> {
     (
         finite(),
-        finite(),
-        finite(),
+        coord(),
+        coord(),
         proptest::option::of(finite()),
         "[a-z][a-z_ -]{0,10}[a-z]",
         proptest::option::of((0.0..10.0f64, 0.0..10.0f64, -5.0..5.0f64)),
