@@ -51,7 +51,7 @@ pub(crate) fn open_required(path: &Path, needed_for: &str) -> Result<File> {
 }
 
 fn open_optional(path: &Path) -> Result<Option<File>> {
-    crate::memory::check_fits(path, CSV_MEMORY_FACTOR, "its rows")?;
+    crate::memory::check_fits(path, CSV_MEMORY_FACTOR, "the rows")?;
     match File::open(path) {
         Ok(f) => Ok(Some(f)),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
