@@ -45,8 +45,14 @@ impl McapRecorder<BufWriter<File>> {
     /// refused. For conversions, where a half-written bag is worth nothing.
     pub fn create(path: &Path) -> Result<Self> {
         let (tmp, f) = beaconloc_io::safe::create_temp_beside(path)?;
-        let sync = f.try_clone().map_err(|source| BagError::Io { path: tmp.clone(), source });
-        let temp = TempFile(Some((tmp, sync?)));
+        let sync = match f.try_clone() {
+            Ok(sync) => sync,
+            Err(source) => {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(BagError::Io { path: tmp, source });
+            }
+        };
+        let temp = TempFile(Some((tmp, sync)));
         let mut rec = McapRecorder::new(BufWriter::new(f), path)?;
         rec.temp = temp;
         Ok(rec)

@@ -17,7 +17,7 @@
 //! scanner.
 
 use std::io::{BufRead, BufReader, Read};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -74,7 +74,7 @@ pub fn parse_line(line: &[u8], now_unix_s: f64) -> std::result::Result<OdomLine,
         }
     }
     for (name, v) in [("x", j.x), ("y", j.y)] {
-        if v.abs() > beaconloc::MAX_COORD_M {
+        if !beaconloc::is_coordinate(v) {
             return Err(format!("{name} = {v:e} is beyond {} m", beaconloc::MAX_COORD_M));
         }
     }
@@ -88,24 +88,16 @@ pub fn parse_line(line: &[u8], now_unix_s: f64) -> std::result::Result<OdomLine,
     Ok(OdomLine { unix_s: j.t, x_m: j.x, y_m: j.y, theta_rad: j.theta })
 }
 
-/// Where the lines come from.
-enum Input {
-    Stdin,
-    File(PathBuf),
-}
-
 /// Starts reading `spec` (`-` or a path) on its own thread; lines arrive on
 /// the receiver, which closes at the input's end (not for a followed
 /// regular file). Errors opening the file are immediate.
 pub fn spawn(spec: &Path) -> Result<mpsc::Receiver<OdomMsg>> {
-    let input = if spec == Path::new("-") { Input::Stdin } else { Input::File(spec.to_path_buf()) };
-    let (reader, follow): (Box<dyn Read + Send>, bool) = match &input {
-        Input::Stdin => (Box::new(std::io::stdin()), false),
-        Input::File(p) => {
-            let f = std::fs::File::open(p).with_context(|| format!("opening --odom {}", p.display()))?;
-            let regular = f.metadata().map(|m| m.is_file()).unwrap_or(false);
-            (Box::new(f), regular)
-        }
+    let (reader, follow): (Box<dyn Read + Send>, bool) = if spec == Path::new("-") {
+        (Box::new(std::io::stdin()), false)
+    } else {
+        let f = std::fs::File::open(spec).with_context(|| format!("opening --odom {}", spec.display()))?;
+        let regular = f.metadata().map(|m| m.is_file()).unwrap_or(false);
+        (Box::new(f), regular)
     };
     let (tx, rx) = mpsc::channel(1024);
     std::thread::Builder::new()

@@ -51,11 +51,11 @@ pub fn map(data: &[u8]) {
 /// radiomap.csv (against [`BEACONS`]), poses.csv, amcl_poses.csv and
 /// scenario.yaml (both its readers). The first byte picks the file; the
 /// rest is written to it in a folder of this process's own. An error or a
-/// value within the format's bounds, never a panic.
-pub fn other_file(data: &[u8]) {
+/// value within the format's bounds, never a panic. Returns whether it read.
+pub fn other_file(data: &[u8]) -> bool {
     use std::sync::OnceLock;
     static DIR: OnceLock<std::path::PathBuf> = OnceLock::new();
-    let Some((&pick, body)) = data.split_first() else { return };
+    let Some((&pick, body)) = data.split_first() else { return false };
     let dir = DIR.get_or_init(|| {
         let d = std::env::temp_dir().join(format!("beaconloc-fuzz-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
@@ -71,23 +71,22 @@ pub fn other_file(data: &[u8]) {
     match name {
         "radiomap.csv" => {
             let beacons = beaconloc_io::read_scenario_bytes(&[("beacons.csv", BEACONS)]).unwrap().0.beacons;
-            if let Ok((map, _)) = beaconloc_io::read_radiomap(&dir.join(name), &beacons) {
-                assert!(map.resolution_m.is_finite() && map.resolution_m > 0.0);
-            }
+            let Ok((map, _)) = beaconloc_io::read_radiomap(&dir.join(name), &beacons) else { return false };
+            assert!(map.resolution_m.is_finite() && map.resolution_m > 0.0);
         }
         "poses.csv" => {
-            if let Ok(p) = beaconloc_io::read_poses(&dir.join(name)) {
-                assert!(p.iter().all(|e| e.t_s.is_finite() && near(e.x_m) && near(e.y_m)));
-            }
+            let Ok(p) = beaconloc_io::read_poses(&dir.join(name)) else { return false };
+            assert!(p.iter().all(|e| e.t_s.is_finite() && near(e.x_m) && near(e.y_m)));
         }
         "amcl_poses.csv" => {
-            if let Ok(Some(p)) = beaconloc_io::read_scenario_amcl_poses(dir) {
-                assert!(p.iter().all(|e| e.t_s.is_finite() && near(e.x_m) && near(e.y_m)));
-            }
+            let Ok(Some(p)) = beaconloc_io::read_scenario_amcl_poses(dir) else { return false };
+            assert!(p.iter().all(|e| e.t_s.is_finite() && near(e.x_m) && near(e.y_m)));
         }
         _ => {
-            let _ = beaconloc_io::read_meta(dir);
-            let _ = beaconloc_io::read_sim_meta(dir);
+            let meta = beaconloc_io::read_meta(dir);
+            let sim = beaconloc_io::read_sim_meta(dir);
+            return matches!(meta, Ok(Some(_))) || matches!(sim, Ok(Some(_)));
         }
     }
+    true
 }

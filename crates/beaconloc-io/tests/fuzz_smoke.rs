@@ -99,7 +99,7 @@ fn mutated_files_read_by_path_are_errors_or_within_bounds() {
     let mut rng = rand::rngs::StdRng::seed_from_u64(18);
     for p in paths {
         let seed = std::fs::read(&p).unwrap();
-        checks::other_file(&seed);
+        assert!(checks::other_file(&seed), "the seed {} must read", p.display());
         for _ in 0..300 {
             let mut m = mutate(&seed[1..], &mut rng);
             m.insert(0, seed[0]);

@@ -42,7 +42,7 @@ use std::collections::HashMap;
 use beaconloc::pipeline::{resolve_models, LocateStats, Method};
 use beaconloc::pipeline::online::OnlineLocator;
 use beaconloc::amcl::supervisor::{Reinit, Supervisor};
-use beaconloc::{Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};
+use beaconloc::{is_coordinate, Beacon, OdomSample, PathLossModel, Pose2, PoseEstimate, RssiSample, Scenario};
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistance, BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::builtin_interfaces::Time;
 use beaconloc_bag::msg::geometry_msgs::{
@@ -95,12 +95,6 @@ pub struct NodeStats {
     pub bad_initial_poses: usize,
 }
 
-/// A coordinate a robot can be at: finite and within
-/// [`beaconloc::MAX_COORD_M`] (1e308 is finite, and overflows the first
-/// difference taken of it).
-fn near(v: f64) -> bool {
-    v.abs() <= beaconloc::MAX_COORD_M
-}
 
 /// The node's state: the localizer and what the messages need.
 pub struct NodeCore {
@@ -220,7 +214,7 @@ impl NodeCore {
         self.stats.odom += 1;
         let p = m.pose.pose;
         match p.orientation.yaw() {
-            Some(theta) if near(p.position.x) && near(p.position.y) && m.header.stamp.nanosec < 1_000_000_000 => {
+            Some(theta) if is_coordinate(p.position.x) && is_coordinate(p.position.y) && m.header.stamp.nanosec < 1_000_000_000 => {
                 self.push_odom(OdomSample { t_s: m.header.stamp.as_secs_f64(), pose_in_odom: Pose2::new(p.position.x, p.position.y, theta) }, out)
             }
             _ => self.stats.bad_odom += 1,
@@ -256,7 +250,7 @@ impl NodeCore {
         let Some(sup) = self.supervisor.as_mut() else { return };
         self.stats.amcl_poses += 1;
         let p = &m.pose.pose;
-        if m.header.stamp.nanosec >= 1_000_000_000 || !(near(p.position.x) && near(p.position.y)) {
+        if m.header.stamp.nanosec >= 1_000_000_000 || !(is_coordinate(p.position.x) && is_coordinate(p.position.y)) {
             self.stats.bad_amcl_poses += 1;
             return;
         }
@@ -283,8 +277,8 @@ impl NodeCore {
         let frame_ok = m.header.frame_id.is_empty() || m.header.frame_id.trim_start_matches('/') == self.settings.params.map_frame;
         let ok = frame_ok
             && m.header.stamp.nanosec < 1_000_000_000
-            && near(p.position.x)
-            && near(p.position.y)
+            && is_coordinate(p.position.x)
+            && is_coordinate(p.position.y)
             && p.orientation.yaw().is_some_and(|theta| {
                 let cov = beaconloc::Cov2 { xx: c[0], yy: c[7], xy: c[1] };
                 // A covariance that is not symmetric is not one.

@@ -167,13 +167,17 @@ impl DdsNode {
         let markers = publisher(&mut node, &topics.markers, latched())?;
         let beacons = publisher(&mut node, &topics.beacons, latched())?;
         let map = publisher(&mut node, &topics.map, latched())?;
-        let tag_out = |node: &mut ros2_client::Node| publisher(node, &topics.location_tag, reliable(100, Durability::Volatile));
-        let (tag, input) = match mode {
-            InputMode::Replay => (Some(tag_out(&mut node)?), None),
+        // location_tag: published when replaying or scanning, subscribed when live from the graph.
+        let tag = match mode {
+            InputMode::Replay | InputMode::Scan => Some(publisher(&mut node, &topics.location_tag, reliable(100, Durability::Volatile))?),
+            InputMode::Subscribe => None,
+        };
+        let input = match mode {
+            InputMode::Replay => None,
             InputMode::Subscribe | InputMode::Scan => {
-                let (tag, tag_in) = match mode {
-                    InputMode::Scan => (Some(tag_out(&mut node)?), None),
-                    _ => (None, Some(subscription(&mut node, &topics.location_tag, best_effort(100))?)),
+                let tag_in = match mode {
+                    InputMode::Subscribe => Some(subscription(&mut node, &topics.location_tag, best_effort(100))?),
+                    _ => None,
                 };
                 let odom_in = subscription(&mut node, &topics.odom, best_effort(50))?;
                 // The supervisor publishes /initialpose for AMCL; it must not read its own.
@@ -181,7 +185,7 @@ impl DdsNode {
                     None => Some(subscription(&mut node, &topics.initialpose, best_effort(10))?),
                     Some(_) => None,
                 };
-                (tag, Some(DdsInput { tag_in, odom_in, initial_in, undecodable: Undecodable::default() }))
+                Some(DdsInput { tag_in, odom_in, initial_in, undecodable: Undecodable::default() })
             }
         };
         let initialpose = match settings.supervisor {

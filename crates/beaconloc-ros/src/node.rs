@@ -258,6 +258,16 @@ enum Ev {
     Odom(Box<Odometry>),
 }
 
+impl NodeCore {
+    /// Feeds one input of the reorder buffer.
+    fn push_input(&mut self, ev: Ev, out: &mut Vec<PoseEstimate>) {
+        match ev {
+            Ev::Tag(t) => self.push_tag(&t, out),
+            Ev::Odom(o) => self.push_odometry(&o, out),
+        }
+    }
+}
+
 /// Most inputs held in [`Node::live`]'s reorder buffer (a second of a
 /// thousand beacons at 10 Hz is 10000).
 const MAX_PENDING: usize = 100_000;
@@ -468,10 +478,7 @@ impl<'a> Node<'a> {
             let due_ns = (now * 1e9) as i64;
             let due = pending.partition_point(|(t, _, _)| *t <= due_ns).max(pending.len().saturating_sub(MAX_PENDING));
             for (_, _, ev) in pending.drain(..due) {
-                match ev {
-                    Ev::Tag(t) => self.core.push_tag(&t, &mut est),
-                    Ev::Odom(o) => self.core.push_odometry(&o, &mut est),
-                }
+                self.core.push_input(ev, &mut est);
             }
             self.core.advance(now, &mut est);
             self.publish_estimates(&mut est)?;
@@ -487,10 +494,7 @@ impl<'a> Node<'a> {
         }
         // What is still held goes in at the end, in order (nothing received is lost).
         for (_, _, ev) in pending.drain(..) {
-            match ev {
-                Ev::Tag(t) => self.core.push_tag(&t, &mut est),
-                Ev::Odom(o) => self.core.push_odometry(&o, &mut est),
-            }
+            self.core.push_input(ev, &mut est);
         }
         self.publish_estimates(&mut est)
     }

@@ -69,6 +69,13 @@ pub use error::Error;
 /// 1e154 they overflow to infinity and every pose becomes NaN).
 pub const MAX_COORD_M: f64 = 1e5;
 
+/// Whether `v` is a coordinate beaconloc accepts: finite and within
+/// [`MAX_COORD_M`] of the origin (NaN and infinities are not).
+#[inline]
+pub fn is_coordinate(v: f64) -> bool {
+    v.abs() <= MAX_COORD_M
+}
+
 /// The RSSI a BLE controller can report, dBm: the HCI LE advertising
 /// report's range, -127 to +20 (Bluetooth Core 5.x, Vol 4 Part E 7.7.65.2;
 /// 127 there means "not available", not a reading).

@@ -103,7 +103,7 @@ fn open_lines(path: &Path) -> Result<LineFile> {
 fn append_csv(path: &Path, header: &str) -> Result<LineFile> {
     // First cut a torn last line (which may be a torn header).
     let mut w = open_lines(path)?;
-    let existing = path.exists() && std::fs::metadata(path).map(|m| m.len() > 0).unwrap_or(false);
+    let existing = w.file.metadata().with_context(|| format!("reading {}", path.display()))?.len() > 0;
     if existing {
         let mut first = String::new();
         BufReader::new(File::open(path).with_context(|| format!("opening {}", path.display()))?)
@@ -114,7 +114,7 @@ fn append_csv(path: &Path, header: &str) -> Result<LineFile> {
             bail!("{}: header `{}` is not `{header}`; refusing to append to it", path.display(), first.trim());
         }
     }
-    if w.file.metadata().map(|m| m.len() == 0).unwrap_or(true) {
+    if !existing {
         w.line(format_args!("{header}"))?;
         w.flush()?;
     }

@@ -318,11 +318,10 @@ pub fn run(a: RosArgs) -> Result<()> {
         (None, Some(inp)) => node.live(inp, &stop, duration)?,
         (None, None) => return Err(usage("live input needs DDS: drop --no-dds, or pass --replay")),
     }
-    let bad_stamps = node.core().stats().bad_stamps;
-    let (initial, bad_initial) = (node.core().stats().initial_poses, node.core().stats().bad_initial_poses);
-    summary(node);
-    if initial > 0 {
-        eprintln!("{initial} initialpose received, {} applied, {bad_initial} refused", initial - bad_initial);
+    // The node borrows the inputs; what they counted is printed once it is done.
+    let st = summary(node);
+    if st.initial_poses > 0 {
+        eprintln!("{} initialpose received, {} applied, {} refused", st.initial_poses, st.initial_poses - st.bad_initial_poses, st.bad_initial_poses);
     }
     if let Some(s) = &scanner {
         let c = s.counts();
@@ -340,7 +339,8 @@ pub fn run(a: RosArgs) -> Result<()> {
     };
     undecodable.amcl_pose = amcl.as_ref().map_or(0, |a| a.undecodable());
     eprintln!(
-        "skipped: {bad_stamps} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose)",
+        "skipped: {} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose)",
+        st.bad_stamps,
         undecodable.location_tag + undecodable.odom + undecodable.amcl_pose + undecodable.initialpose,
         undecodable.location_tag,
         undecodable.odom,
@@ -350,8 +350,8 @@ pub fn run(a: RosArgs) -> Result<()> {
     t.close()
 }
 
-/// What the node received, did and sent, to stderr.
-fn summary(node: Node<'_>) {
+/// What the node received, did and sent, to stderr; gives its counts.
+fn summary(node: Node<'_>) -> beaconloc_ros::core::NodeStats {
     let st = node.core().stats().clone();
     let ls = node.core().locate_stats();
     if let Some(sup) = node.core().supervisor() {
@@ -387,4 +387,5 @@ fn summary(node: Node<'_>) {
     for (topic, n) in &report.sent {
         eprintln!("  sent {n} on {topic}");
     }
+    st
 }

@@ -211,15 +211,17 @@ impl OnlineLocator {
     /// Feeds one cumulative odometry pose. With odometry the particle filter
     /// ticks here (every RSSI sample at or before `s.t_s` must have been
     /// pushed already); other methods and a filter without odometry ignore
-    /// it. A non-finite sample or one older than the last is dropped and
-    /// counted in [`LocateStats::dropped_odometry`].
+    /// it. A non-finite sample, one beyond [`crate::MAX_COORD_M`] (finite,
+    /// but its first difference overflows) or one older than the last is
+    /// dropped and counted in [`LocateStats::dropped_odometry`], whatever
+    /// fed it (a file, `run --live --odom`, DDS).
     pub fn push_odom(&mut self, s: OdomSample, out: &mut Vec<PoseEstimate>) {
         let Engine::Pf(p) = &mut self.engine else { return };
         if p.motion.is_none() {
             return;
         }
         let pose = s.pose_in_odom;
-        let finite = s.t_s.is_finite() && pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite();
+        let finite = s.t_s.is_finite() && crate::is_coordinate(pose.x) && crate::is_coordinate(pose.y) && pose.theta.is_finite();
         let backwards = p.last.is_some_and(|(t, _)| s.t_s < t);
         if !finite || backwards {
             self.stats.dropped_odometry += 1;
@@ -694,7 +696,7 @@ mod tests {
     }
 
     #[test]
-    fn odometry_going_backwards_or_nan_is_dropped() {
+    fn odometry_going_backwards_nan_or_absurd_is_dropped() {
         let s = lab(4);
         let mut loc = OnlineLocator::new(&s.beacons, &models(&s), &[], Method::ParticleFilter, &cfg(), true).unwrap();
         let mut out = Vec::new();
@@ -703,7 +705,10 @@ mod tests {
         let mut bad = s.odom[11];
         bad.pose_in_odom.x = f64::NAN;
         loc.push_odom(bad, &mut out);
-        assert_eq!(loc.stats().dropped_odometry, 2);
+        // Finite, but beyond any building: its difference to the last overflows.
+        bad.pose_in_odom.x = 1e308;
+        loc.push_odom(bad, &mut out);
+        assert_eq!(loc.stats().dropped_odometry, 3);
         assert!(out.is_empty());
     }
 
