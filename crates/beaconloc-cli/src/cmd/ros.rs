@@ -268,22 +268,28 @@ pub fn run(a: RosArgs) -> Result<()> {
     let settings = settings(&a)?;
     let (replay, base) = inputs(&a, &settings)?;
     let topics = TopicNames::new(&settings);
-    let core = node_core(&a, &settings, &base, replay.as_ref())?;
+    // Built before joining DDS (a bad map is an error before any network),
+    // except for --scan-only, which has no localizer.
+    let core = match a.scan_only {
+        true => None,
+        false => Some(node_core(&a, &settings, &base, replay.as_ref())?),
+    };
     let mut t = Transports::open(&a, &settings, &topics, replay.is_none())?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
     }
-    if a.scan_only {
+    let Some(core) = core else {
         if t.dds.is_none() && t.mcap.is_none() && t.fox.is_none() {
             return Err(usage("--scan-only publishes location_tag: drop --no-dds, or --record or --foxglove"));
         }
         eprintln!("node {}: scanning BLE only, publishing {} (beaconloc_msgs/LocationTag)", settings.namespace, topics.location_tag);
-        let mut src = crate::cmd::ros_scan::ScanSource::start(scan_config(&a, &settings)?, core.beacons(), &settings.params.base_frame, None)?;
+        // No localizer to build: the beacons are all the listener needs.
+        let mut src = crate::cmd::ros_scan::ScanSource::start(scan_config(&a, &settings)?, &base.beacons, &settings.params.base_frame, None)?;
         crate::cmd::ros_scan::publish_only(&mut src, &mut t.sinks(), &topics.location_tag, &stop, a.duration.map(Duration::from_secs_f64))?;
         return t.close();
-    }
+    };
     banner(&settings, &core, &topics, &t, replay.is_none(), a.scan);
     if let (Some(d), Some(_)) = (&t.dds, &replay) {
         if a.wait_subscribers > 0.0 {
