@@ -125,6 +125,24 @@ impl StaticTree {
         }
     }
 
+    /// The pose of `frame` in `root`, composing the planar part of every
+    /// transform up to `root` (the identity when `frame` is `root`);
+    /// `None` when `root` is not on `frame`'s way up.
+    pub fn pose_in(&self, frame: &str, root: &str) -> Option<Pose2> {
+        let (mut cur, root) = (frame.trim_start_matches('/'), root.trim_start_matches('/'));
+        let mut pose = Pose2::new(0.0, 0.0, 0.0);
+        for _ in 0..64 {
+            if cur == root {
+                return Some(pose);
+            }
+            let (parent, t) = self.0.get(cur)?;
+            let (s, c) = t.theta.sin_cos();
+            pose = Pose2::new(t.x + c * pose.x - s * pose.y, t.y + s * pose.x + c * pose.y, beaconloc::wrap_angle(t.theta + pose.theta));
+            cur = parent;
+        }
+        None
+    }
+
     /// The pose of `frame` in the root of its tree (the robot's base frame
     /// for a laser), composing the planar part (x, y, yaw) of every
     /// transform on the way; `None` when `frame` has no transform.

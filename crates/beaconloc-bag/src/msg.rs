@@ -423,6 +423,50 @@ pub mod nav_msgs {
     );
 }
 
+/// `nav2_msgs` (what nav2_amcl publishes besides geometry_msgs).
+pub mod nav2_msgs {
+    use super::geometry_msgs::Pose;
+    use super::std_msgs::Header;
+    use super::*;
+
+    /// `nav2_msgs/msg/Particle`: one particle's pose and weight.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Particle {
+        /// The pose.
+        pub pose: Pose,
+        /// Its normalized weight.
+        pub weight: f64,
+    }
+
+    /// `nav2_msgs/msg/ParticleCloud`: nav2_amcl's `particle_cloud`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct ParticleCloud {
+        /// Stamp and the map frame.
+        pub header: Header,
+        /// The particles.
+        pub particles: Vec<Particle>,
+    }
+
+    ros_message!(Particle, "nav2_msgs/msg/Particle", "geometry_msgs/Pose pose\nfloat64 weight\n");
+    ros_message!(ParticleCloud, "nav2_msgs/msg/ParticleCloud", "std_msgs/Header header\nParticle[] particles\n");
+}
+
+/// `rosgraph_msgs`.
+pub mod rosgraph_msgs {
+    use super::builtin_interfaces::Time;
+    use super::*;
+
+    /// `rosgraph_msgs/msg/Clock`: simulated time on `/clock` (nodes with
+    /// `use_sim_time` take their clock from it; `ros2 bag play --clock`).
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Clock {
+        /// The time now.
+        pub clock: Time,
+    }
+
+    ros_message!(Clock, "rosgraph_msgs/msg/Clock", "builtin_interfaces/Time clock\n");
+}
+
 /// `tf2_msgs`.
 pub mod tf2_msgs {
     use super::geometry_msgs::TransformStamped;
@@ -758,6 +802,9 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
         nav_msgs::MapMetaData,
         nav_msgs::OccupancyGrid,
         tf2_msgs::TFMessage,
+        nav2_msgs::Particle,
+        nav2_msgs::ParticleCloud,
+        rosgraph_msgs::Clock,
         sensor_msgs::CompressedImage,
         sensor_msgs::LaserScan,
         visualization_msgs::UVCoordinate,

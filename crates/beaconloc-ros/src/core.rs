@@ -53,7 +53,9 @@ use beaconloc_bag::msg::tf2_msgs::TFMessage;
 use beaconloc_bag::msg::visualization_msgs::{Marker, MarkerArray};
 
 use crate::error::Result;
+use crate::fused::FusedCore;
 use crate::params::Settings;
+use beaconloc_bag::msg::sensor_msgs::LaserScan;
 
 /// Most particles published on `particle_cloud` (a 2000-particle cloud is
 /// strided down; the full cloud would be 56 bytes a particle per update).
@@ -109,6 +111,7 @@ pub struct NodeCore {
     stats: NodeStats,
     map: Option<beaconloc_bag::msg::nav_msgs::OccupancyGrid>,
     supervisor: Option<Supervisor>,
+    fused: Option<FusedCore>,
 }
 
 impl NodeCore {
@@ -127,6 +130,14 @@ impl NodeCore {
             Some(c) => Some(Supervisor::new(c.clone())?),
             None => None,
         };
+        let p = &settings.params;
+        let fused = settings.fused.clone().map(|f| {
+            let frames = [p.map_frame.as_str(), p.odom_frame.as_str(), p.base_frame.as_str()];
+            let mut locate = settings.config.clone();
+            // The BLE filter keeps its own gate (the parameters set AMCL's).
+            locate.pf.gate = beaconloc::pipeline::LocateConfig::default().pf.gate;
+            FusedCore::new(f, locate, &s.beacons, &models, frames)
+        });
         Ok(NodeCore {
             settings,
             locator,
@@ -138,11 +149,25 @@ impl NodeCore {
             stats: NodeStats::default(),
             map: None,
             supervisor,
+            fused,
         })
     }
 
     /// Sets the occupancy grid published on `/map` (see [`crate::map`]).
     pub fn set_map(&mut self, map: beaconloc_bag::msg::nav_msgs::OccupancyGrid) {
+        if let Some(f) = &mut self.fused {
+            // The fused localizer's map too (it then needs no /map subscription).
+            f.push_map(&map);
+        }
+        self.map = Some(map);
+    }
+
+    /// [`Self::set_map`] with the grid as read from its file: the fused
+    /// localizer uses that grid (the message's resolution is a float32).
+    pub fn set_map_grid(&mut self, map: beaconloc_bag::msg::nav_msgs::OccupancyGrid, grid: beaconloc::world::grid::OccupancyGrid) {
+        if let Some(f) = &mut self.fused {
+            f.set_map_grid(&map, grid);
+        }
         self.map = Some(map);
     }
 
@@ -204,6 +229,9 @@ impl NodeCore {
 
     /// An RSSI sample (beacon = index into [`Self::beacons`]).
     pub fn push_rssi(&mut self, s: RssiSample, out: &mut Vec<PoseEstimate>) {
+        if let Some(f) = &mut self.fused {
+            f.push_rssi(s);
+        }
         let n = out.len();
         self.locator.push_rssi(s, out);
         self.stats.poses += out.len() - n;
@@ -227,9 +255,28 @@ impl NodeCore {
             self.odom.pop_front();
         }
         self.odom.push_back(s);
+        if let Some(f) = &mut self.fused {
+            f.push_odom(s);
+        }
         let n = out.len();
         self.locator.push_odom(s, out);
         self.stats.poses += out.len() - n;
+    }
+
+    /// The laser + BLE localizer (`localizer: fused`).
+    pub fn fused(&self) -> Option<&FusedCore> {
+        self.fused.as_ref()
+    }
+
+    /// ... mutable (maps, static transforms, services).
+    pub fn fused_mut(&mut self) -> Option<&mut FusedCore> {
+        self.fused.as_mut()
+    }
+
+    /// A received scan, for the fused localizer: its pose when it updated
+    /// (`None` also when the localizer is not fused).
+    pub fn push_scan(&mut self, m: &LaserScan) -> Option<PoseEstimate> {
+        self.fused.as_mut()?.push_scan(m)
     }
 
     /// The clock reached `now_s`.
@@ -286,6 +333,10 @@ impl NodeCore {
             });
         if !ok {
             self.stats.bad_initial_poses += 1;
+        }
+        if let (true, Some(f), Some(theta)) = (ok, self.fused.as_mut(), p.orientation.yaw()) {
+            // nav2 reads the x-y block's diagonal and the yaw variance.
+            f.set_initial_pose(Pose2::new(p.position.x, p.position.y, theta), c[0].max(c[7]).max(0.0).sqrt(), c[35].max(0.0).sqrt());
         }
         ok
     }
@@ -400,6 +451,10 @@ impl NodeCore {
     /// The tf for an estimate: map -> odom (with odometry and a heading) or
     /// map -> base_link (without odometry); `None` when neither applies.
     pub fn tf_msg(&self, e: &PoseEstimate) -> Option<TFMessage> {
+        if self.fused.is_some() {
+            // AMCL owns map -> odom (one publisher per transform).
+            return None;
+        }
         let p = &self.settings.params;
         let theta = e.theta_rad;
         let (child, t) = if self.with_odometry {

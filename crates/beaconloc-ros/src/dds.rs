@@ -14,7 +14,10 @@ use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, Node
 
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::geometry_msgs::{PoseArray, PoseWithCovarianceStamped};
+use beaconloc_bag::msg::nav2_msgs::ParticleCloud;
 use beaconloc_bag::msg::nav_msgs::{OccupancyGrid, Odometry};
+use beaconloc_bag::msg::rosgraph_msgs::Clock;
+use beaconloc_bag::msg::sensor_msgs::LaserScan;
 use beaconloc_bag::msg::tf2_msgs::TFMessage;
 use beaconloc_bag::msg::visualization_msgs::MarkerArray;
 use beaconloc_bag::msg::RosMessage;
@@ -31,6 +34,15 @@ fn reliable(depth: usize, durability: Durability) -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(durability)
+        .history(History::KeepLast { depth })
+}
+
+/// A subscription that also receives what a transient-local writer holds
+/// (nav2's map_server's `/map`, tf2's `/tf_static`).
+fn latched_in(depth: usize) -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
         .history(History::KeepLast { depth })
 }
 
@@ -58,8 +70,23 @@ pub struct DdsNode {
     map: Publisher<OccupancyGrid>,
     tag: Option<Publisher<LocationTag>>,
     initialpose: Option<Publisher<PoseWithCovarianceStamped>>,
+    amcl: Option<AmclPublishers>,
     // Declared last: dropped after the entities it owns.
     _context: Context,
+}
+
+/// The fused localizer's publishers (nav2_amcl's QoS).
+struct AmclPublishers {
+    pose: Publisher<PoseWithCovarianceStamped>,
+    cloud: Publisher<ParticleCloud>,
+    poses: Publisher<PoseArray>,
+}
+
+/// The fused localizer's subscriptions.
+struct FusedInput {
+    scan: Subscription<LaserScan>,
+    map: Option<Subscription<OccupancyGrid>>,
+    tf_static: Subscription<TFMessage>,
 }
 
 /// Where a node's advertisements come from.
@@ -82,6 +109,9 @@ pub struct DdsInput {
     tag_in: Option<Subscription<LocationTag>>,
     odom_in: Subscription<Odometry>,
     initial_in: Option<Subscription<PoseWithCovarianceStamped>>,
+    fused: Option<FusedInput>,
+    clock: Option<Subscription<Clock>>,
+    sim_time: Option<f64>,
     undecodable: Undecodable,
 }
 
@@ -97,6 +127,8 @@ pub struct Undecodable {
     pub amcl_pose: usize,
     /// On `/initialpose` (supervisor off).
     pub initialpose: usize,
+    /// On `/scan`, `/map`, `/tf_static` (fused) and `/clock` (sim time).
+    pub fused: usize,
 }
 
 /// Most samples taken from one subscription in one poll: a flood on one
@@ -185,14 +217,39 @@ impl DdsNode {
                     None => Some(subscription(&mut node, &topics.initialpose, best_effort(10))?),
                     Some(_) => None,
                 };
-                Some(DdsInput { tag_in, odom_in, initial_in, undecodable: Undecodable::default() })
+                // Fused: the laser, the latched map (unless the node reads a map
+                // file) and the mounts; nav2_amcl's QoS (sensor data for /scan).
+                let fused = match &settings.fused {
+                    None => None,
+                    Some(_) => Some(FusedInput {
+                        scan: subscription(&mut node, &topics.scan, best_effort(5))?,
+                        map: match settings.params.map_file.is_empty() {
+                            true => Some(subscription(&mut node, &topics.map, latched_in(1))?),
+                            false => None,
+                        },
+                        tf_static: subscription(&mut node, &topics.tf_static, latched_in(100))?,
+                    }),
+                };
+                let clock = match settings.params.use_sim_time {
+                    true => Some(subscription(&mut node, &topics.clock, best_effort(1))?),
+                    false => None,
+                };
+                Some(DdsInput { tag_in, odom_in, initial_in, fused, clock, sim_time: None, undecodable: Undecodable::default() })
             }
         };
         let initialpose = match settings.supervisor {
             Some(_) => Some(publisher(&mut node, &topics.initialpose, reliable(10, Durability::Volatile))?),
             None => None,
         };
-        Ok((DdsNode { node, pose, particles, tf, tf_static, distances, markers, beacons, map, tag, initialpose, _context: context }, input))
+        let amcl = match &settings.fused {
+            Some(_) => Some(AmclPublishers {
+                pose: publisher(&mut node, &topics.amcl_pose, latched())?,
+                cloud: publisher(&mut node, &topics.amcl_cloud, best_effort(1))?,
+                poses: publisher(&mut node, &topics.amcl_poses, reliable(1, Durability::Volatile))?,
+            }),
+            None => None,
+        };
+        Ok((DdsNode { node, pose, particles, tf, tf_static, distances, markers, beacons, map, tag, initialpose, amcl, _context: context }, input))
     }
 
     /// Subscribes the supervised localizer's pose (`topics.amcl_pose`, best
@@ -239,6 +296,18 @@ impl Sink for DdsNode {
                 Some(p) => p.publish((**m).clone()).map_err(|x| e(x.forget_data())),
                 None => Ok(()),
             },
+            Out::AmclPose(m) => match &self.amcl {
+                Some(a) => a.pose.publish((**m).clone()).map_err(|x| e(x.forget_data())),
+                None => Ok(()),
+            },
+            Out::ParticleCloud(m) => match &self.amcl {
+                Some(a) => a.cloud.publish((**m).clone()).map_err(|x| e(x.forget_data())),
+                None => Ok(()),
+            },
+            Out::AmclPoses(m) => match &self.amcl {
+                Some(a) => a.poses.publish(m.clone()).map_err(|x| e(x.forget_data())),
+                None => Ok(()),
+            },
         }
     }
 }
@@ -258,6 +327,29 @@ impl Source for DdsInput {
             take_all(sub, poses, &mut self.undecodable.initialpose);
         }
         Ok(())
+    }
+
+    fn poll_fused(&mut self, scans: &mut Vec<LaserScan>, maps: &mut Vec<OccupancyGrid>, tf_static: &mut Vec<TFMessage>) -> Result<()> {
+        if let Some(f) = &self.fused {
+            take_all(&f.scan, scans, &mut self.undecodable.fused);
+            if let Some(m) = &f.map {
+                take_all(m, maps, &mut self.undecodable.fused);
+            }
+            take_all(&f.tf_static, tf_static, &mut self.undecodable.fused);
+        }
+        Ok(())
+    }
+
+    fn sim_time(&mut self) -> Option<f64> {
+        if let Some(sub) = &self.clock {
+            let mut ticks = Vec::new();
+            take_all(sub, &mut ticks, &mut self.undecodable.fused);
+            // The latest valid time; a clock going backwards (a replay restarted) is followed.
+            if let Some(c) = ticks.iter().rev().find(|c| c.clock.nanosec < 1_000_000_000) {
+                self.sim_time = Some(c.clock.as_secs_f64());
+            }
+        }
+        self.sim_time
     }
 }
 

@@ -10,6 +10,8 @@
 //! - [`map`]: a scenario's `map.yaml` (read by `beaconloc_io`) as a
 //!   `nav_msgs/OccupancyGrid`.
 //! - [`core`]: the node without transport (samples in, messages out).
+//! - [`fused`]: `localizer: fused`, the laser + BLE localizer as a drop-in
+//!   for nav2_amcl.
 //! - [`node`]: the loop (replay or live), topics and QoS, and the [`node::Sink`]s:
 //!   memory, MCAP recording.
 //! - `dds` (cargo feature `dds`): publishers and subscriptions over DDS with
@@ -25,6 +27,7 @@ pub mod core;
 #[cfg(feature = "dds")]
 pub mod dds;
 mod error;
+pub mod fused;
 #[cfg(feature = "foxglove")]
 pub mod foxglove;
 pub mod map;

@@ -65,6 +65,44 @@ pub fn grid_msg(grid: &Grid, frame_id: &str) -> Result<OccupancyGrid> {
     })
 }
 
+/// Most cells of a received map (as [`beaconloc_io::MAX_MAP_CELLS`] for files).
+pub const MAX_MAP_CELLS: u64 = beaconloc_io::MAX_MAP_CELLS;
+
+/// The grid of a received `nav_msgs/OccupancyGrid`, cells as nav2_amcl's
+/// `convertMap` reads them: 0 free, 100 occupied, anything else unknown.
+///
+/// Errors (the reason, for a counted skip): a size that does not match
+/// the data, more than [`MAX_MAP_CELLS`] cells, a rotated origin, or a
+/// resolution or origin the grid refuses.
+pub fn grid_of_msg(m: &OccupancyGrid) -> std::result::Result<Grid, String> {
+    let (w, h) = (m.info.width as u64, m.info.height as u64);
+    if w * h > MAX_MAP_CELLS {
+        return Err(format!("{w} x {h} cells: more than {MAX_MAP_CELLS}"));
+    }
+    if w * h != m.data.len() as u64 {
+        return Err(format!("{w} x {h} cells but {} data values", m.data.len()));
+    }
+    let o = m.info.origin;
+    match o.orientation.yaw() {
+        Some(yaw) if yaw.abs() < 1e-9 => {}
+        _ => return Err("a rotated (or zero-quaternion) origin: only unrotated maps are read".into()),
+    }
+    if !(beaconloc::is_coordinate(o.position.x) && beaconloc::is_coordinate(o.position.y)) {
+        return Err(format!("origin ({}, {}) is not a coordinate within 1e5 m", o.position.x, o.position.y));
+    }
+    let cells = m
+        .data
+        .iter()
+        .map(|v| match v {
+            0 => Cell::Free,
+            100 => Cell::Occupied,
+            _ => Cell::Unknown,
+        })
+        .collect();
+    Grid::new(f64::from(m.info.resolution), beaconloc::Point2::new(o.position.x, o.position.y), w as usize, h as usize, cells)
+        .map_err(|e| e.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

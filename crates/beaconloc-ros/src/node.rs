@@ -35,7 +35,9 @@ use beaconloc::pipeline::merge::{merge, Event};
 use beaconloc::{PoseEstimate, Scenario};
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::geometry_msgs::{PoseArray, PoseWithCovarianceStamped};
+use beaconloc_bag::msg::nav2_msgs::ParticleCloud;
 use beaconloc_bag::msg::nav_msgs::{OccupancyGrid, Odometry};
+use beaconloc_bag::msg::sensor_msgs::LaserScan;
 use beaconloc_bag::msg::tf2_msgs::TFMessage;
 use beaconloc_bag::msg::visualization_msgs::MarkerArray;
 use beaconloc_bag::msg::RosMessage;
@@ -67,6 +69,12 @@ pub enum Out {
     Tag(LocationTag),
     /// `initialpose` (supervisor: re-initialize AMCL at the BLE fix).
     InitialPose(Box<PoseWithCovarianceStamped>),
+    /// `amcl_pose` (`localizer: fused`).
+    AmclPose(Box<PoseWithCovarianceStamped>),
+    /// `particle_cloud` (`localizer: fused`).
+    ParticleCloud(Box<ParticleCloud>),
+    /// `particlecloud` (`localizer: fused`).
+    AmclPoses(PoseArray),
 }
 
 impl Out {
@@ -81,7 +89,9 @@ impl Out {
             Out::Beacons(_) => BeaconMap::TYPE_NAME,
             Out::Map(_) => OccupancyGrid::TYPE_NAME,
             Out::Tag(_) => LocationTag::TYPE_NAME,
-            Out::InitialPose(_) => PoseWithCovarianceStamped::TYPE_NAME,
+            Out::InitialPose(_) | Out::AmclPose(_) => PoseWithCovarianceStamped::TYPE_NAME,
+            Out::ParticleCloud(_) => ParticleCloud::TYPE_NAME,
+            Out::AmclPoses(_) => PoseArray::TYPE_NAME,
         }
     }
 
@@ -98,6 +108,9 @@ impl Out {
             Out::Map(_) => &t.map,
             Out::Tag(_) => &t.location_tag,
             Out::InitialPose(_) => &t.initialpose,
+            Out::AmclPose(_) => &t.amcl_pose,
+            Out::ParticleCloud(_) => &t.amcl_cloud,
+            Out::AmclPoses(_) => &t.amcl_poses,
         }
     }
 
@@ -113,7 +126,9 @@ impl Out {
             Out::Beacons(m) => encode(m)?,
             Out::Map(m) => encode(m.as_ref())?,
             Out::Tag(m) => encode(m)?,
-            Out::InitialPose(m) => encode(m.as_ref())?,
+            Out::InitialPose(m) | Out::AmclPose(m) => encode(m.as_ref())?,
+            Out::ParticleCloud(m) => encode(m.as_ref())?,
+            Out::AmclPoses(m) => encode(m)?,
         })
     }
 }
@@ -145,6 +160,14 @@ pub struct TopicNames {
     pub amcl_pose: String,
     /// Re-initializations (`/initialpose`).
     pub initialpose: String,
+    /// The fused localizer's `particle_cloud` (`nav2_msgs/ParticleCloud`).
+    pub amcl_cloud: String,
+    /// ... and `particlecloud` (`geometry_msgs/PoseArray`).
+    pub amcl_poses: String,
+    /// The laser (`/scan`).
+    pub scan: String,
+    /// The simulated clock (`/clock`).
+    pub clock: String,
 }
 
 impl TopicNames {
@@ -160,11 +183,23 @@ impl TopicNames {
             markers: format!("{ns}/markers"),
             beacons: format!("{ns}/beacons"),
             location_tag: format!("{ns}/location_tag"),
-            map: "/map".into(),
+            map: s.map_topic.clone(),
             odom: s.odom_topic.clone(),
             amcl_pose: s.amcl_pose_topic.clone(),
             initialpose: s.initialpose_topic.clone(),
+            amcl_cloud: robot_topic(s, "particle_cloud"),
+            amcl_poses: robot_topic(s, "particlecloud"),
+            scan: s.scan_topic.clone(),
+            clock: "/clock".into(),
         }
+    }
+}
+
+/// `/<robot>/<name>`, or `/<name>` without a robot name.
+fn robot_topic(s: &Settings, name: &str) -> String {
+    match s.params.robot.trim_matches('/') {
+        "" => format!("/{name}"),
+        r => format!("/{r}/{name}"),
     }
 }
 
@@ -215,7 +250,9 @@ fn stamp_ns(out: &Out) -> u64 {
         Out::Beacons(m) => m.header.stamp,
         Out::Map(m) => m.header.stamp,
         Out::Tag(m) => m.header.stamp,
-        Out::InitialPose(m) => m.header.stamp,
+        Out::InitialPose(m) | Out::AmclPose(m) => m.header.stamp,
+        Out::ParticleCloud(m) => m.header.stamp,
+        Out::AmclPoses(m) => m.header.stamp,
     };
     u64::try_from(t.as_nanos()).unwrap_or(0)
 }
@@ -237,6 +274,18 @@ pub trait Source {
         Ok(())
     }
 
+    /// Appends the scans, maps and static transforms received since the
+    /// last call (`localizer: fused`; none by default).
+    fn poll_fused(&mut self, _scans: &mut Vec<LaserScan>, _maps: &mut Vec<OccupancyGrid>, _tf_static: &mut Vec<TFMessage>) -> Result<()> {
+        Ok(())
+    }
+
+    /// The latest `/clock` time, s (`use_sim_time`; `None` before the
+    /// first, and always without sim time).
+    fn sim_time(&mut self) -> Option<f64> {
+        None
+    }
+
     /// Whether the advertisements are the node's own (its scanner's), to
     /// be published on `location_tag` for other nodes; those of the ROS
     /// graph (the default) are not published again.
@@ -256,14 +305,16 @@ pub trait AmclSource {
 enum Ev {
     Tag(LocationTag),
     Odom(Box<Odometry>),
+    Scan(Box<LaserScan>),
 }
 
 impl NodeCore {
-    /// Feeds one input of the reorder buffer.
-    fn push_input(&mut self, ev: Ev, out: &mut Vec<PoseEstimate>) {
+    /// Feeds one input of the reorder buffer; a scan's fused pose goes to `amcl`.
+    fn push_input(&mut self, ev: Ev, out: &mut Vec<PoseEstimate>, amcl: &mut Vec<PoseEstimate>) {
         match ev {
             Ev::Tag(t) => self.push_tag(&t, out),
             Ev::Odom(o) => self.push_odometry(&o, out),
+            Ev::Scan(m) => amcl.extend(self.push_scan(&m)),
         }
     }
 }
@@ -282,6 +333,10 @@ pub struct RunReport {
     /// The estimates, in order, when [`Node::keeping_poses`] asked for
     /// them (a node running for days keeps none: memory stays flat).
     pub poses: Vec<PoseEstimate>,
+    /// Fused localizer updates (`amcl_pose` messages).
+    pub amcl_count: usize,
+    /// ... their poses, as `poses`.
+    pub amcl_poses: Vec<PoseEstimate>,
 }
 
 /// The node: its core, topic names and sinks.
@@ -384,6 +439,48 @@ impl<'a> Node<'a> {
         Ok(())
     }
 
+    /// The fused localizer's updates: `amcl_pose`, map -> odom (with
+    /// `publish_tf`), the particle clouds.
+    fn publish_amcl(&mut self, est: &mut Vec<PoseEstimate>) -> Result<()> {
+        for e in est.drain(..) {
+            let Some(f) = self.core.fused() else { continue };
+            let pose = f.amcl_pose_msg(&e);
+            let tf = f.tf_msg(&e).filter(|_| self.core.settings().params.publish_tf);
+            let clouds = f.cloud_msgs(e.t_s);
+            self.send(Out::AmclPose(Box::new(pose)))?;
+            if let Some(tf) = tf {
+                self.send(Out::Tf(tf))?;
+            }
+            if let Some((cloud, poses)) = clouds {
+                self.send(Out::ParticleCloud(Box::new(cloud)))?;
+                self.send(Out::AmclPoses(poses))?;
+            }
+            self.report.amcl_count += 1;
+            if self.keep_poses {
+                self.report.amcl_poses.push(e);
+            }
+        }
+        Ok(())
+    }
+
+    /// The replayed scans as messages, in frames whose mounts go out on
+    /// `/tf_static` and into the fused localizer.
+    fn replay_scans(&mut self, s: &Scenario, t0: f64) -> Result<Vec<LaserScan>> {
+        if self.core.fused().is_none() || s.scans.is_empty() {
+            return Ok(Vec::new());
+        }
+        let base = self.core.settings().params.base_frame.clone();
+        let (mounts, frames) = beaconloc_bag::laser::mount_frames(&s.scans, &base, beaconloc_bag::msg::builtin_interfaces::Time::from_secs_f64(t0)?);
+        let tf = TFMessage { transforms: mounts };
+        if let Some(f) = self.core.fused_mut() {
+            f.push_tf_static(&tf);
+        }
+        if !tf.transforms.is_empty() {
+            self.send(Out::TfStatic(tf))?;
+        }
+        s.scans.iter().zip(&frames).map(|(sc, frame)| Ok(beaconloc_bag::laser::laser_scan_msg(sc, frame)?)).collect()
+    }
+
     /// Replays a scenario (see the module docs). Stops early when `stop` is set.
     pub fn replay(&mut self, s: &Scenario, speed: f64, stop: &AtomicBool) -> Result<()> {
         let Some(t0) = s.rssi.first().map(|r| r.t_s) else { return Ok(()) };
@@ -398,6 +495,10 @@ impl<'a> Node<'a> {
             }
         };
         self.publish_static(t0)?;
+        // Fused: every scan goes in after the samples at or before its time (as `mcl`).
+        let scans = self.replay_scans(s, t0)?;
+        let mut scans = scans.iter().peekable();
+        let mut amcl = Vec::new();
         let period = self.core.settings().config.period_s;
         let mut next_distances = t0.floor() + period;
         let mut est = Vec::new();
@@ -409,6 +510,10 @@ impl<'a> Node<'a> {
             let t = ev.t_s();
             pace(t);
             self.poll_amcl()?;
+            while let Some(sc) = scans.next_if(|sc| sc.header.stamp.as_secs_f64() < t) {
+                amcl.extend(self.core.push_scan(sc));
+                self.publish_amcl(&mut amcl)?;
+            }
             if speed > 0.0 && last_static.elapsed() >= Duration::from_secs(2) {
                 // For late subscribers of volatile transports (Foxglove).
                 last_static = Instant::now();
@@ -431,6 +536,13 @@ impl<'a> Node<'a> {
             }
             self.publish_estimates(&mut est)?;
         }
+        for sc in scans {
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+            amcl.extend(self.core.push_scan(sc));
+            self.publish_amcl(&mut amcl)?;
+        }
         self.core.advance(t_last, &mut est);
         self.publish_estimates(&mut est)
     }
@@ -446,17 +558,43 @@ impl<'a> Node<'a> {
     pub fn live(&mut self, source: &mut dyn Source, stop: &AtomicBool, duration: Option<Duration>) -> Result<()> {
         let start = Instant::now();
         let wall = || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
+        let sim = self.core.settings().params.use_sim_time;
         let latency = self.core.settings().params.tick_latency_s;
         let period = Duration::from_secs_f64(self.core.settings().config.period_s);
-        self.publish_static(wall())?;
+        // With sim time the node's clock is /clock's (none yet: nothing is due).
+        let clock = |src: &mut dyn Source| if sim { src.sim_time() } else { Some(wall()) };
+        self.publish_static(clock(source).unwrap_or(0.0))?;
         let mut last_static = Instant::now();
         let mut last_distances = Instant::now();
         let (mut tags, mut odom) = (Vec::new(), Vec::new());
         let mut est = Vec::new();
         let mut pending: Vec<(i64, u8, Ev)> = Vec::new();
         let mut initial = Vec::new();
+        let (mut scans, mut maps, mut tf_static, mut amcl) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
             source.poll(&mut tags, &mut odom)?;
+            source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
+            if let Some(f) = self.core.fused_mut() {
+                // The map and the mounts apply when they arrive.
+                for m in maps.drain(..) {
+                    f.push_map(&m);
+                }
+                for m in tf_static.drain(..) {
+                    f.push_tf_static(&m);
+                }
+            }
+            let now = clock(source);
+            if sim && source.publishes_tags() {
+                // The node's own advertisements carry the node's clock (and
+                // before the first /clock there is no time to give them).
+                if now.is_none() {
+                    tags.clear();
+                }
+                let stamp = beaconloc_bag::msg::builtin_interfaces::Time::from_secs_f64(now.unwrap_or(0.0)).unwrap_or_default();
+                for t in tags.iter_mut() {
+                    t.header.stamp = stamp;
+                }
+            }
             self.poll_amcl()?;
             // A command, applied when it arrives.
             source.poll_initial_poses(&mut initial)?;
@@ -470,15 +608,23 @@ impl<'a> Node<'a> {
             }
             pending.extend(tags.drain(..).map(|t| (t.header.stamp.as_nanos(), 0, Ev::Tag(t))));
             pending.extend(odom.drain(..).map(|o| (o.header.stamp.as_nanos(), 1, Ev::Odom(Box::new(o)))));
+            pending.extend(scans.drain(..).map(|m| (m.header.stamp.as_nanos(), 2, Ev::Scan(Box::new(m)))));
             pending.sort_by_key(|(t, k, _)| (*t, *k));
-            let now = wall() - latency;
+            let Some(now) = now.map(|t| t - latency) else {
+                // No clock yet (sim time): hold everything, within bound.
+                let over = pending.len().saturating_sub(MAX_PENDING);
+                pending.drain(..over);
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
+            };
             // Due: stamped at or before the held-back clock; and the oldest
             // beyond MAX_PENDING (stamps far in the future cannot hold the
             // buffer without bound).
             let due_ns = (now * 1e9) as i64;
             let due = pending.partition_point(|(t, _, _)| *t <= due_ns).max(pending.len().saturating_sub(MAX_PENDING));
             for (_, _, ev) in pending.drain(..due) {
-                self.core.push_input(ev, &mut est);
+                self.core.push_input(ev, &mut est, &mut amcl);
+                self.publish_amcl(&mut amcl)?;
             }
             self.core.advance(now, &mut est);
             self.publish_estimates(&mut est)?;
@@ -488,13 +634,14 @@ impl<'a> Node<'a> {
             }
             if last_static.elapsed() >= Duration::from_secs(5) {
                 last_static = Instant::now();
-                self.publish_static(wall())?;
+                self.publish_static(now + latency)?;
             }
             std::thread::sleep(Duration::from_millis(10));
         }
         // What is still held goes in at the end, in order (nothing received is lost).
         for (_, _, ev) in pending.drain(..) {
-            self.core.push_input(ev, &mut est);
+            self.core.push_input(ev, &mut est, &mut amcl);
+            self.publish_amcl(&mut amcl)?;
         }
         self.publish_estimates(&mut est)
     }

@@ -27,6 +27,9 @@ use beaconloc::rssi::filter::FilterSpec;
 use beaconloc::pipeline::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, Method, MotionChoice, MotionKind};
 use beaconloc::pf::EstimateKind;
 use beaconloc::amcl::supervisor::SupervisorConfig;
+use beaconloc::amcl::{AmclConfig, FusedConfig, LaserModelKind, LikelihoodFieldConfig};
+use beaconloc::pf::motion::BOOK_ALPHA;
+use beaconloc::Pose2;
 use beaconloc::PathLossModel;
 
 use crate::error::{NodeError, Result};
@@ -78,10 +81,14 @@ pub struct NodeParams {
     pub motion: String,
     /// Motion noise alpha1..alpha4 (empty: the model's default).
     pub alpha: Vec<f64>,
-    /// Update after this much travel, m (nav2_amcl `update_min_d`).
-    pub update_min_d: f64,
-    /// Update after this much rotation, rad (nav2_amcl `update_min_a`).
-    pub update_min_a: f64,
+    /// Update after this much travel, m (nav2_amcl `update_min_d`): the
+    /// publishing filter's gate (the BLE particle filter's, default 0.2;
+    /// with `localizer: fused` AMCL's, default nav2's 0.25, the BLE side
+    /// then keeping its default).
+    pub update_min_d: Option<f64>,
+    /// Update after this much rotation, rad (nav2_amcl `update_min_a`;
+    /// defaults 0.5 for the BLE filter, nav2's 0.2 for AMCL).
+    pub update_min_a: Option<f64>,
     /// Update at least this often, s.
     pub update_max_interval_s: f64,
     /// Estimate: `mean`, `best`, `near-best`.
@@ -129,6 +136,83 @@ pub struct NodeParams {
     pub supervisor_ble_sigma_floor_m: f64,
     /// Supervisor: yaw variance of a re-initialization keeping AMCL's heading, rad^2.
     pub supervisor_yaw_variance: f64,
+    /// `ble` (the BLE localizer of `method` alone, publishing `bl_pose`) or
+    /// `fused`: also AMCL on `/scan` and `/map` weighed by the BLE RSSI and
+    /// recovering from the BLE posterior ([`beaconloc::amcl::fused`]),
+    /// publishing `amcl_pose`, the particle clouds and map -> odom, as a
+    /// drop-in for nav2_amcl.
+    pub localizer: String,
+    /// The clock from `/clock` (`rosgraph_msgs/Clock`, as `ros2 bag play
+    /// --clock` or a simulator publishes it) instead of the wall clock.
+    pub use_sim_time: bool,
+    /// A `scenario.yaml` whose `walls` the BLE likelihood crosses (as
+    /// `locate --walls`); empty: free-space path loss or the radio map.
+    pub walls_file: String,
+    /// Fused: the laser topic (`sensor_msgs/LaserScan`), relative to `/<robot>` unless absolute.
+    pub scan_topic: String,
+    /// Fused: the map topic (`nav_msgs/OccupancyGrid`, transient local),
+    /// read when `map_file` is empty.
+    pub map_topic: String,
+    /// Fused (nav2_amcl): fewest particles.
+    pub min_particles: i64,
+    /// Fused (nav2_amcl): most particles, and the count of global localization.
+    pub max_particles: i64,
+    /// Fused (nav2_amcl): KLD-sampling error bound.
+    pub pf_err: f64,
+    /// Fused (nav2_amcl): KLD-sampling quantile.
+    pub pf_z: f64,
+    /// Fused (nav2_amcl): slow average of the laser likelihood (recovery).
+    pub recovery_alpha_slow: f64,
+    /// Fused (nav2_amcl): fast average of the laser likelihood (recovery).
+    pub recovery_alpha_fast: f64,
+    /// Fused (nav2_amcl): `likelihood_field` or `beam`.
+    pub laser_model_type: String,
+    /// Fused (nav2_amcl): weight of the laser hit term.
+    pub z_hit: f64,
+    /// Fused (nav2_amcl): weight of the laser random term.
+    pub z_rand: f64,
+    /// Fused (nav2_amcl): std of the hit term, m.
+    pub sigma_hit: f64,
+    /// Fused (nav2_amcl): beams used per scan.
+    pub max_beams: i64,
+    /// Fused (nav2_amcl): range cut-off, m; -1: each scan's `range_max`.
+    pub laser_max_range: f64,
+    /// Fused (nav2_amcl): odometry noise, rotation from rotation.
+    pub alpha1: f64,
+    /// Fused (nav2_amcl): odometry noise, rotation from translation.
+    pub alpha2: f64,
+    /// Fused (nav2_amcl): odometry noise, translation from translation.
+    pub alpha3: f64,
+    /// Fused (nav2_amcl): odometry noise, translation from rotation.
+    pub alpha4: f64,
+    /// Fused (nav2_amcl): map -> odom is stamped this far past the scan, s.
+    pub transform_tolerance: f64,
+    /// Fused (nav2_amcl): start around `initial_pose` instead of global localization.
+    pub set_initial_pose: bool,
+    /// Fused (nav2_amcl): the start pose of `set_initial_pose`.
+    pub initial_pose: InitialPoseParam,
+    /// Fused: Mahalanobis distance between AMCL and the BLE fix above which they disagree.
+    pub ble_gate: f64,
+    /// Fused: seconds of disagreement before re-seeding AMCL from the BLE posterior.
+    pub ble_gate_hold_s: f64,
+    /// Fused: least seconds between two re-seedings.
+    pub ble_gate_cooldown_s: f64,
+    /// Fused: fraction of AMCL's particles re-seeded when the gate fires.
+    pub ble_reinit_fraction: f64,
+}
+
+/// nav2_amcl's `initial_pose` parameter group.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialPoseParam {
+    /// m, in the map frame.
+    pub x: f64,
+    /// m.
+    pub y: f64,
+    /// m (ignored: the filter is planar).
+    pub z: f64,
+    /// rad.
+    pub yaw: f64,
 }
 
 /// The core's default likelihood: its name and outlier weight.
@@ -144,6 +228,8 @@ impl Default for NodeParams {
     /// (`map`, `odom`, `base_link`, ...) and the supervisor's defaults.
     fn default() -> Self {
         let d = LocateConfig::default();
+        let a = FusedConfig::default();
+        let lf = LikelihoodFieldConfig::default();
         NodeParams {
             robot: String::new(),
             method: "pf".into(),
@@ -165,8 +251,8 @@ impl Default for NodeParams {
             sigma_range_m: beaconloc::pipeline::RANGE_SIGMA_M,
             motion: d.pf.motion.kind().to_string(),
             alpha: Vec::new(),
-            update_min_d: d.pf.gate.min_trans_m,
-            update_min_a: d.pf.gate.min_rot_rad,
+            update_min_d: None,
+            update_min_a: None,
             update_max_interval_s: d.pf.gate.max_interval_s,
             estimate: d.pf.estimate.to_string(),
             seed: d.pf.seed as i64,
@@ -187,6 +273,34 @@ impl Default for NodeParams {
             supervisor_max_age_s: SupervisorConfig::default().max_age_s,
             supervisor_ble_sigma_floor_m: SupervisorConfig::default().ble_sigma_floor_m,
             supervisor_yaw_variance: SupervisorConfig::default().yaw_variance_rad2,
+            localizer: "ble".into(),
+            use_sim_time: false,
+            walls_file: String::new(),
+            scan_topic: "scan".into(),
+            map_topic: "/map".into(),
+            min_particles: a.amcl.min_particles as i64,
+            max_particles: a.amcl.max_particles as i64,
+            pf_err: a.amcl.pf_err,
+            pf_z: a.amcl.pf_z,
+            recovery_alpha_slow: a.amcl.alpha_slow,
+            recovery_alpha_fast: a.amcl.alpha_fast,
+            laser_model_type: "likelihood_field".into(),
+            z_hit: lf.z_hit,
+            z_rand: lf.z_rand,
+            sigma_hit: lf.sigma_hit_m,
+            max_beams: lf.max_beams as i64,
+            laser_max_range: -1.0,
+            alpha1: BOOK_ALPHA[0],
+            alpha2: BOOK_ALPHA[1],
+            alpha3: BOOK_ALPHA[2],
+            alpha4: BOOK_ALPHA[3],
+            transform_tolerance: 1.0,
+            set_initial_pose: false,
+            initial_pose: InitialPoseParam::default(),
+            ble_gate: a.gate_threshold,
+            ble_gate_hold_s: a.gate_hold_s,
+            ble_gate_cooldown_s: a.gate_cooldown_s,
+            ble_reinit_fraction: a.reinit_fraction,
         }
     }
 }
@@ -216,7 +330,42 @@ pub struct Settings {
     pub amcl_pose_topic: String,
     /// Absolute `initialpose` topic.
     pub initialpose_topic: String,
+    /// The laser + BLE localizer's settings (`localizer: fused`).
+    pub fused: Option<FusedSettings>,
+    /// Absolute laser topic.
+    pub scan_topic: String,
+    /// Absolute map topic.
+    pub map_topic: String,
 }
+
+/// `localizer: fused`: AMCL, its laser model and what the node adds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FusedSettings {
+    /// The filter (fused mode; its `initial_pose` from `set_initial_pose`).
+    pub config: FusedConfig,
+    /// `laser_model_type`.
+    pub laser_model: LaserModelKind,
+    /// `z_hit`.
+    pub z_hit: f64,
+    /// `z_rand`.
+    pub z_rand: f64,
+    /// `sigma_hit`, m.
+    pub sigma_hit_m: f64,
+    /// `max_beams`.
+    pub max_beams: usize,
+    /// `laser_max_range`, m; `None`: the first scan's `range_max`.
+    pub laser_max_range_m: Option<f64>,
+    /// `alpha1`..`alpha4` of the odometry model (Probabilistic Robotics table 5.6, as nav2's `diff`).
+    pub odom_alpha: [f64; 4],
+    /// `transform_tolerance`, s.
+    pub transform_tolerance_s: f64,
+}
+
+/// nav2_amcl's start covariance (amcl's `initial_cov_xx`/`yy` 0.25 m^2)
+/// as a std, m, for `set_initial_pose`.
+pub const INITIAL_SIGMA_XY_M: f64 = 0.5;
+/// ... and `initial_cov_aa` ((pi/12)^2 rad^2) as a std, rad.
+pub const INITIAL_SIGMA_THETA_RAD: f64 = std::f64::consts::PI / 12.0;
 
 fn bad(name: &'static str, value: impl std::fmt::Display, why: impl Into<String>) -> NodeError {
     NodeError::Param { name, value: value.to_string(), why: why.into() }
@@ -359,7 +508,11 @@ impl NodeParams {
         positive("sigma_range_m", self.sigma_range_m)?;
         positive("update_max_interval_s", self.update_max_interval_s)?;
         positive("fallback_sigma_m", self.fallback_sigma_m)?;
-        for (name, v) in [("update_min_d", self.update_min_d), ("update_min_a", self.update_min_a), ("tick_latency_s", self.tick_latency_s)] {
+        for (name, v) in [
+            ("update_min_d", self.update_min_d.unwrap_or(0.0)),
+            ("update_min_a", self.update_min_a.unwrap_or(0.0)),
+            ("tick_latency_s", self.tick_latency_s),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(name, v, "must be a non-negative number"));
             }
@@ -386,8 +539,19 @@ impl NodeParams {
         config.pf.core.n_particles = self.particles as usize;
         config.pf.motion = MotionChoice::new(kind, alpha);
         config.pf.likelihood = likelihood;
-        config.pf.gate.min_trans_m = self.update_min_d;
-        config.pf.gate.min_rot_rad = self.update_min_a;
+        let fused = match self.localizer.as_str() {
+            "ble" => None,
+            "fused" => Some(self.fused_settings()?),
+            other => return Err(bad("localizer", other, "`ble` or `fused`")),
+        };
+        if fused.is_some() && self.supervise {
+            return Err(bad("supervise", true, "the fused localizer is the laser localizer: it needs no supervisor (`localizer: ble` to supervise another AMCL)"));
+        }
+        if fused.is_none() {
+            // The gate of the filter that publishes (see the parameter's docs).
+            config.pf.gate.min_trans_m = self.update_min_d.unwrap_or(config.pf.gate.min_trans_m);
+            config.pf.gate.min_rot_rad = self.update_min_a.unwrap_or(config.pf.gate.min_rot_rad);
+        }
         config.pf.gate.max_interval_s = self.update_max_interval_s;
         config.pf.estimate = estimate;
         config.pf.seed = self.seed as u64;
@@ -404,6 +568,107 @@ impl NodeParams {
             supervisor,
             amcl_pose_topic,
             initialpose_topic,
+            fused,
+            scan_topic: absolute("scan_topic", &self.scan_topic)?,
+            map_topic: absolute("map_topic", &self.map_topic)?,
+        })
+    }
+
+    /// The `localizer: fused` parameters, checked.
+    fn fused_settings(&self) -> Result<FusedSettings> {
+        let count = |name: &'static str, v: i64| usize::try_from(v).ok().filter(|n| (1..=10_000_000).contains(n)).ok_or_else(|| bad(name, v, "between 1 and 10000000"));
+        let amcl = AmclConfig {
+            min_particles: count("min_particles", self.min_particles)?,
+            max_particles: count("max_particles", self.max_particles)?,
+            pf_err: self.pf_err,
+            pf_z: self.pf_z,
+            alpha_slow: self.recovery_alpha_slow,
+            alpha_fast: self.recovery_alpha_fast,
+            update_min_d_m: self.update_min_d.unwrap_or(AmclConfig::default().update_min_d_m),
+            update_min_a_rad: self.update_min_a.unwrap_or(AmclConfig::default().update_min_a_rad),
+            ..AmclConfig::default()
+        };
+        // The core names its field; the parameter names are nav2's.
+        let core_name = |e: &beaconloc::Error| match e {
+            beaconloc::Error::InvalidParameter { name, .. } | beaconloc::Error::NonFinite(name) => *name,
+            _ => "",
+        };
+        amcl.validate().map_err(|e| {
+            let (name, v) = match core_name(&e) {
+                "min_particles" | "max_particles" => ("min_particles / max_particles", format!("{} / {}", self.min_particles, self.max_particles)),
+                "pf_err" => ("pf_err", self.pf_err.to_string()),
+                "pf_z" => ("pf_z", self.pf_z.to_string()),
+                "alpha_slow" | "alpha_fast" => ("recovery_alpha_slow / recovery_alpha_fast", format!("{} / {}", self.recovery_alpha_slow, self.recovery_alpha_fast)),
+                _ => ("update_min_d / update_min_a", format!("{:?} / {:?}", self.update_min_d, self.update_min_a)),
+            };
+            bad(name, v, e.to_string())
+        })?;
+        let initial_pose = match self.set_initial_pose {
+            false => None,
+            true => {
+                let p = self.initial_pose;
+                if ![p.x, p.y, p.yaw].iter().all(|v| beaconloc::is_coordinate(*v)) {
+                    return Err(bad("initial_pose", format!("{p:?}"), "x, y and yaw finite (x, y within 1e5 m)"));
+                }
+                Some((Pose2::new(p.x, p.y, p.yaw), INITIAL_SIGMA_XY_M, INITIAL_SIGMA_THETA_RAD))
+            }
+        };
+        let config = FusedConfig {
+            amcl,
+            gate_threshold: self.ble_gate,
+            gate_hold_s: self.ble_gate_hold_s,
+            gate_cooldown_s: self.ble_gate_cooldown_s,
+            reinit_fraction: self.ble_reinit_fraction,
+            initial_pose,
+            seed: self.seed as u64,
+            ..FusedConfig::default()
+        };
+        config.validate().map_err(|e| {
+            let (name, v) = match core_name(&e) {
+                // The disagreement gate's names.
+                "threshold" => ("ble_gate", self.ble_gate),
+                "hold_s" => ("ble_gate_hold_s", self.ble_gate_hold_s),
+                "cooldown_s" => ("ble_gate_cooldown_s", self.ble_gate_cooldown_s),
+                _ => ("ble_reinit_fraction", self.ble_reinit_fraction),
+            };
+            bad(name, v, e.to_string())
+        })?;
+        let laser_model = match self.laser_model_type.as_str() {
+            "likelihood_field" => LaserModelKind::LikelihoodField,
+            "beam" => LaserModelKind::Beam,
+            other => return Err(bad("laser_model_type", other, "`likelihood_field` or `beam` (likelihood_field_prob is not implemented)")),
+        };
+        let laser_max_range_m = match self.laser_max_range {
+            -1.0 => None,
+            r if r.is_finite() && r > 0.0 => Some(r),
+            r => return Err(bad("laser_max_range", r, "-1 (each scan's range_max) or a positive range")),
+        };
+        let max_beams = usize::try_from(self.max_beams).ok().filter(|n| (2..=beaconloc::world::laser::MAX_SPEC_BEAMS).contains(n));
+        let max_beams = max_beams.ok_or_else(|| bad("max_beams", self.max_beams, format!("between 2 and {}", beaconloc::world::laser::MAX_SPEC_BEAMS)))?;
+        let lf = LikelihoodFieldConfig {
+            z_hit: self.z_hit,
+            z_rand: self.z_rand,
+            sigma_hit_m: self.sigma_hit,
+            max_beams,
+            laser_max_range_m: laser_max_range_m.unwrap_or(1.0),
+            ..LikelihoodFieldConfig::default()
+        };
+        lf.validate().map_err(|e| bad("z_hit / z_rand / sigma_hit", format!("{} / {} / {}", self.z_hit, self.z_rand, self.sigma_hit), e.to_string()))?;
+        let odom_alpha = [self.alpha1, self.alpha2, self.alpha3, self.alpha4];
+        beaconloc::pf::BookOdometry::new(odom_alpha).map_err(|e| bad("alpha1..alpha4", format!("{odom_alpha:?}"), e.to_string()))?;
+        if !(self.transform_tolerance.is_finite() && self.transform_tolerance >= 0.0) {
+            return Err(bad("transform_tolerance", self.transform_tolerance, "a non-negative number of seconds"));
+        }
+        Ok(FusedSettings {
+            config,
+            laser_model,
+            z_hit: self.z_hit,
+            z_rand: self.z_rand,
+            sigma_hit_m: self.sigma_hit,
+            max_beams,
+            laser_max_range_m,
+            odom_alpha,
+            transform_tolerance_s: self.transform_tolerance,
         })
     }
 }

@@ -143,6 +143,17 @@ fn node_core(a: &RosArgs, settings: &Settings, base: &Scenario, replay: Option<&
         _ => None,
     };
     let mut settings = settings.clone();
+    if !settings.params.walls_file.is_empty() {
+        // A scenario folder, or its scenario.yaml.
+        let p = PathBuf::from(&settings.params.walls_file);
+        let dir = match p.file_name().is_some_and(|n| n == beaconloc_io::META_FILE) {
+            true => p.parent().map(std::path::Path::to_path_buf).unwrap_or_default(),
+            false => p.clone(),
+        };
+        let walls = common::walls_of(&dir).with_context(|| format!("the walls_file parameter {}", p.display()))?;
+        eprintln!("measurement model: path loss through the walls of {}", p.display());
+        settings.config.pf.walls = Some(std::sync::Arc::new(walls));
+    } else {
     match radio_map {
         Some(path) => {
             let (map, skipped) = beaconloc_io::read_radiomap(&path, &base.beacons).with_context(|| format!("reading the radio map {}", path.display()))?;
@@ -151,6 +162,7 @@ fn node_core(a: &RosArgs, settings: &Settings, base: &Scenario, replay: Option<&
         }
         None => eprintln!("measurement model: path loss (no radio_map_file, no radiomap.csv in the replayed folder)"),
     }
+    }
     let mut core = NodeCore::new(settings.clone(), base, with_odometry).context("starting the localizer")?;
     let map_yaml = match (&settings.params.map_file, &a.replay) {
         (f, _) if !f.is_empty() => Some(PathBuf::from(f)),
@@ -158,7 +170,9 @@ fn node_core(a: &RosArgs, settings: &Settings, base: &Scenario, replay: Option<&
         _ => None,
     };
     if let Some(y) = map_yaml {
-        core.set_map(beaconloc_ros::map::load_map(&y, &settings.params.map_frame).with_context(|| format!("reading map {}", y.display()))?);
+        let grid = beaconloc_io::read_map(&y).with_context(|| format!("reading map {}", y.display()))?;
+        let msg = beaconloc_ros::map::grid_msg(&grid, &settings.params.map_frame).with_context(|| format!("reading map {}", y.display()))?;
+        core.set_map_grid(msg, grid);
         eprintln!("map: {} on /map", y.display());
     }
     Ok(core)
@@ -239,6 +253,25 @@ fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transpo
     }
     if let Some(f) = &t.fox {
         eprintln!("foxglove: ws://127.0.0.1:{}", f.port());
+    }
+    if let Some(f) = &settings.fused {
+        let start = match f.config.initial_pose {
+            Some((p, _, _)) => format!("around initial_pose ({}, {}, {})", p.x, p.y, p.theta),
+            None => "global localization".into(),
+        };
+        eprintln!(
+            "fused laser + BLE localizer (nav2_amcl drop-in): {} on {}, map from {}, mounts from {}; publishing {}, {}, {}, map -> odom on /tf; start: {start}",
+            f.laser_model,
+            topics.scan,
+            if settings.params.map_file.is_empty() { topics.map.as_str() } else { settings.params.map_file.as_str() },
+            topics.tf_static,
+            topics.amcl_pose,
+            topics.amcl_cloud,
+            topics.amcl_poses
+        );
+    }
+    if settings.params.use_sim_time {
+        eprintln!("use_sim_time: the clock is {}", topics.clock);
     }
     if let Some(c) = &settings.supervisor {
         eprintln!(
@@ -345,13 +378,14 @@ pub fn run(a: RosArgs) -> Result<()> {
     };
     undecodable.amcl_pose = amcl.as_ref().map_or(0, |a| a.undecodable());
     eprintln!(
-        "skipped: {} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose)",
+        "skipped: {} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose, {} scan/map/tf_static/clock)",
         st.bad_stamps,
-        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose + undecodable.initialpose,
+        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose + undecodable.initialpose + undecodable.fused,
         undecodable.location_tag,
         undecodable.odom,
         undecodable.amcl_pose,
-        undecodable.initialpose
+        undecodable.initialpose,
+        undecodable.fused
     );
     t.close()
 }
@@ -378,6 +412,29 @@ fn summary(node: Node<'_>) -> beaconloc_ros::core::NodeStats {
             k.ble_too_uncertain,
             k.no_amcl_yet
         );
+    }
+    if let Some(f) = node.core().fused() {
+        let k = f.stats();
+        eprintln!(
+            "fused: {} maps ({} unusable, {} changes), {} scans ({} before a map, {} without a mount on /tf_static, {} bad), {} updates; {} RSSI samples before the start{}",
+            k.maps,
+            k.bad_maps,
+            k.map_changes,
+            k.scans,
+            k.scans_without_map,
+            k.scans_without_tf,
+            k.bad_scans,
+            k.updates,
+            k.rssi_before_start,
+            k.last_error.as_ref().map(|e| format!("; last error: {e}")).unwrap_or_default()
+        );
+        if let Some(l) = f.localizer() {
+            let st = l.stats();
+            eprintln!(
+                "fused: {} injections ({} particles), {} re-initializations from the BLE posterior ({} particles)",
+                st.collapse_injections, st.injected_particles, st.reinits, st.reinit_particles
+            );
+        }
     }
     let report = node.into_report();
     eprintln!(

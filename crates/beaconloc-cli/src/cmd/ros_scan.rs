@@ -129,6 +129,22 @@ impl Source for ScanSource {
         }
     }
 
+    fn poll_fused(
+        &mut self,
+        scans: &mut Vec<beaconloc_bag::msg::sensor_msgs::LaserScan>,
+        maps: &mut Vec<beaconloc_bag::msg::nav_msgs::OccupancyGrid>,
+        tf_static: &mut Vec<beaconloc_bag::msg::tf2_msgs::TFMessage>,
+    ) -> beaconloc_ros::Result<()> {
+        match self.odom.as_mut() {
+            Some(o) => o.poll_fused(scans, maps, tf_static),
+            None => Ok(()),
+        }
+    }
+
+    fn sim_time(&mut self) -> Option<f64> {
+        self.odom.as_mut()?.sim_time()
+    }
+
     fn publishes_tags(&self) -> bool {
         true
     }

@@ -7,7 +7,12 @@ nav_msgs/Odometry and beaconloc_msgs/LocationTag for a robot parked at (2, 3)
 with the exact RSSI of the beacons' models, collects what the node publishes,
 and prints it as JSON.
 
-usage: dds_peer.py --scan-chain BEACONLOC PARAMS.yaml BEACONS.csv READY_FILE SECONDS [only]
+usage: dds_peer.py --fused BEACONLOC PARAMS.yaml BEACONS.csv SCENARIO START SPEED
+           (stand in for the robot and nav2's map_server for `ros --scan` with
+           `localizer: fused`: the map latched before the node starts, then
+           the scenario's scans, odometry, tf and /clock from START (unix time)
+           at SPEED x; collect amcl_pose, map -> odom and the particle clouds)
+       dds_peer.py --scan-chain BEACONLOC PARAMS.yaml BEACONS.csv READY_FILE SECONDS [only]
            (the node scans BLE itself, `ros --scan`: publish odometry for the robot
            parked at the origin of odom, write READY_FILE once matched both ways,
            collect location_tag and bl_pose for SECONDS; `only`: the node runs
@@ -32,7 +37,7 @@ from dataclasses import dataclass, field
 
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import array, float32, float64, int8, int32, sequence, uint8, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
@@ -152,6 +157,59 @@ class BeaconDistances(IdlStruct, typename="beaconloc_msgs::msg::dds_::BeaconDist
     header: Header
     filter: str
     beacons: sequence[BeaconDistance]
+
+
+@dataclass
+class LaserScan(IdlStruct, typename="sensor_msgs::msg::dds_::LaserScan_"):
+    header: Header
+    angle_min: float32
+    angle_max: float32
+    angle_increment: float32
+    time_increment: float32
+    scan_time: float32
+    range_min: float32
+    range_max: float32
+    ranges: sequence[float32]
+    intensities: sequence[float32]
+
+
+@dataclass
+class MapMetaData(IdlStruct, typename="nav_msgs::msg::dds_::MapMetaData_"):
+    map_load_time: Time
+    resolution: float32
+    width: uint32
+    height: uint32
+    origin: Pose
+
+
+@dataclass
+class OccupancyGrid(IdlStruct, typename="nav_msgs::msg::dds_::OccupancyGrid_"):
+    header: Header
+    info: MapMetaData
+    data: sequence[int8]
+
+
+@dataclass
+class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time
+
+
+@dataclass
+class Particle(IdlStruct, typename="nav2_msgs::msg::dds_::Particle_"):
+    pose: Pose
+    weight: float64
+
+
+@dataclass
+class ParticleCloud(IdlStruct, typename="nav2_msgs::msg::dds_::ParticleCloud_"):
+    header: Header
+    particles: sequence[Particle]
+
+
+@dataclass
+class PoseArray(IdlStruct, typename="geometry_msgs::msg::dds_::PoseArray_"):
+    header: Header
+    poses: sequence[Pose]
 
 
 # Random bytes under each subscribed topic's ROS type name: what a broken or
@@ -346,7 +404,189 @@ def scan_chain(exe, params, beacons, ready_file, seconds, only=""):
     }))
 
 
+SIM_OFFSET_S = 1000.0
+
+
+def stamp_of(t):
+    t += SIM_OFFSET_S
+    sec = int(math.floor(t))
+    return Time(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+
+def secs(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9 - SIM_OFFSET_S
+
+
+def yaw_of(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def quat(theta):
+    return Quaternion(x=0.0, y=0.0, z=math.sin(theta / 2.0), w=math.cos(theta / 2.0))
+
+
+def read_csv(path):
+    import csv
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def read_map(folder):
+    """map.yaml + its 8-bit PGM as nav2's map_server publishes it (trinary:
+    occupied 100, free 0, unknown -1; rows from the bottom)."""
+    # map_server's flat `key: value` YAML (the venv has no YAML library).
+    meta = {}
+    for line in open(folder + "/map.yaml"):
+        key, _, value = line.split("#")[0].partition(":")
+        value = value.strip()
+        if not key.strip() or not value:
+            continue
+        if value.startswith("["):
+            meta[key.strip()] = [float(x) for x in value.strip("[]").split(",")]
+        else:
+            try:
+                meta[key.strip()] = float(value) if any(c in value for c in ".e") else int(value)
+            except ValueError:
+                meta[key.strip()] = value.strip("'\"")
+    raw = open(folder + "/" + meta["image"], "rb").read()
+    # P5 header: magic, width, height, maxval, then one byte per pixel.
+    fields, pos = [], 0
+    while len(fields) < 4:
+        while raw[pos:pos + 1].isspace():
+            pos += 1
+        if raw[pos:pos + 1] == b"#":
+            pos = raw.index(b"\n", pos)
+            continue
+        end = pos
+        while not raw[end:end + 1].isspace():
+            end += 1
+        fields.append(raw[pos:end])
+        pos = end
+    pos += 1
+    w, h, maxval = int(fields[1]), int(fields[2]), int(fields[3])
+    px = raw[pos:pos + w * h]
+    neg = meta.get("negate", 0)
+    occ_t, free_t = meta.get("occupied_thresh", 0.65), meta.get("free_thresh", 0.196)
+    data = []
+    for row in range(h - 1, -1, -1):
+        for col in range(w):
+            v = px[row * w + col]
+            p = v / maxval if neg else (maxval - v) / maxval
+            data.append(100 if p > occ_t else (0 if p < free_t else -1))
+    o = meta["origin"]
+    return OccupancyGrid(header=Header(stamp=stamp_of(0.0), frame_id="map"),
+                         info=MapMetaData(map_load_time=stamp_of(0.0), resolution=float(meta["resolution"]), width=w, height=h,
+                                          origin=Pose(position=Point(x=float(o[0]), y=float(o[1]), z=0.0), orientation=quat(0.0))),
+                         data=data)
+
+
+def fused(exe, params, beacons, scenario, start, speed):
+    """Stand in for the robot and map_server: /map (latched, before the node
+    starts), /tf_static base_link -> laser, then from `start` (unix time) at
+    `speed` x recorded time: /clock, /odom, /tf odom -> base_link, /scan of
+    the scenario (stamps: recorded time + SIM_OFFSET_S). The advertisements
+    come from the BlueZ mock, driven by the test on the same schedule.
+    Collect amcl_pose, map -> odom and the particle clouds."""
+    start, speed = float(start), float(speed)
+    dp = DomainParticipant(0)
+    latched = Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(1), XCDR1)
+    map_w = DataWriter(dp, Topic(dp, "rt/map", OccupancyGrid), qos=latched)
+    map_w.write(read_map(scenario))
+    tfs_w = DataWriter(dp, Topic(dp, "rt/tf_static", TFMessage), qos=latched)
+    tfs_w.write(TFMessage(transforms=[TransformStamped(header=Header(stamp=stamp_of(0.0), frame_id="base_link"), child_frame_id="laser",
+                                                       transform=Transform(translation=Vector3(x=0.0, y=0.0, z=0.0), rotation=quat(0.0)))]))
+    # The map is out before the node exists: it must come from the writer's history.
+    time.sleep(1.0)
+    node = subprocess.Popen([exe, "ros", "--scan", "--params", params, "--beacons", beacons, "--duration", str(start - time.time() + 200)],
+                            stderr=subprocess.PIPE, text=True)
+    wq = Qos(RELIABLE, Policy.History.KeepLast(100), XCDR1)
+    rq = Qos(RELIABLE, Policy.History.KeepLast(5000), XCDR1)
+    clock_w = DataWriter(dp, Topic(dp, "rt/clock", Clock), qos=wq)
+    odom_w = DataWriter(dp, Topic(dp, "rt/odom", Odometry), qos=wq)
+    tf_w = DataWriter(dp, Topic(dp, "rt/tf", TFMessage), qos=wq)
+    scan_w = DataWriter(dp, Topic(dp, "rt/scan", LaserScan), qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5), XCDR1))
+    amcl_r = DataReader(dp, Topic(dp, "rt/amcl_pose", PoseWithCovarianceStamped), qos=Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(5000), XCDR1))
+    tf_r = DataReader(dp, Topic(dp, "rt/tf", TFMessage), qos=rq)
+    cloud_r = DataReader(dp, Topic(dp, "rt/particle_cloud", ParticleCloud), qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(100), XCDR1))
+    poses_r = DataReader(dp, Topic(dp, "rt/particlecloud", PoseArray), qos=rq)
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        if (scan_w.get_matched_subscriptions() and odom_w.get_matched_subscriptions() and clock_w.get_matched_subscriptions()
+                and amcl_r.get_matched_publications() and map_w.get_matched_subscriptions()):
+            break
+        time.sleep(0.05)
+    else:
+        node.kill()
+        raise SystemExit("no DDS match with the node within 30 s: " + node.stderr.read())
+    matched_at = time.time()
+    if matched_at > start:
+        node.kill()
+        raise SystemExit(f"matched {matched_at - start:.1f} s after the start")
+    events = []
+    for r in read_csv(scenario + "/odom.csv"):
+        events.append((float(r["t"]), 0, (float(r["x"]), float(r["y"]), float(r["theta"]))))
+    for r in read_csv(scenario + "/scans.csv"):
+        events.append((float(r["t"]), 1, r))
+    events.sort(key=lambda e: (e[0], e[1]))
+    amcl, tfs, clouds, pose_arrays = [], [], [], []
+
+    def drain():
+        amcl.extend([secs(p.header.stamp), p.pose.pose.position.x, p.pose.pose.position.y, yaw_of(p.pose.pose.orientation), p.header.frame_id,
+                     p.pose.covariance[0], p.pose.covariance[7], p.pose.covariance[35]]
+                    for p in amcl_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
+        for m in tf_r.take(N=1000):
+            if isinstance(m, TFMessage):
+                tfs.extend([t.header.frame_id, t.child_frame_id, secs(t.header.stamp), t.transform.translation.x, t.transform.translation.y,
+                            yaw_of(t.transform.rotation)] for t in m.transforms if t.child_frame_id != "base_link")
+        for c in cloud_r.take(N=100):
+            if isinstance(c, ParticleCloud):
+                clouds.append([secs(c.header.stamp), len(c.particles), sum(p.weight for p in c.particles)])
+        pose_arrays.extend(len(a.poses) for a in poses_r.take(N=100) if isinstance(a, PoseArray))
+
+    while time.time() < start:
+        time.sleep(0.005)
+    k, last_clock = 0, -1.0
+    while k < len(events):
+        now = time.time()
+        t_now = (now - start) * speed
+        if now - last_clock >= 0.01:
+            clock_w.write(Clock(clock=stamp_of(t_now)))
+            last_clock = now
+        while k < len(events) and events[k][0] <= t_now:
+            t, kind, v = events[k]
+            st = stamp_of(t)
+            if kind == 0:
+                x, y, th = v
+                zero = [0.0] * 36
+                odom_w.write(Odometry(header=Header(stamp=st, frame_id="odom"), child_frame_id="base_link",
+                                      pose=PoseWithCovariance(pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=quat(th)), covariance=zero),
+                                      twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=0.0, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.0)), covariance=zero)))
+                tf_w.write(TFMessage(transforms=[TransformStamped(header=Header(stamp=st, frame_id="odom"), child_frame_id="base_link",
+                                                                  transform=Transform(translation=Vector3(x=x, y=y, z=0.0), rotation=quat(th)))]))
+            else:
+                ranges = [float(x) for x in v["ranges"].split()]
+                amin, inc = float(v["angle_min"]), float(v["angle_increment"])
+                scan_w.write(LaserScan(header=Header(stamp=st, frame_id="laser"), angle_min=amin, angle_max=amin + inc * (len(ranges) - 1),
+                                       angle_increment=inc, time_increment=0.0, scan_time=0.0, range_min=float(v["range_min"]),
+                                       range_max=float(v["range_max"]), ranges=ranges, intensities=[]))
+            k += 1
+        drain()
+        time.sleep(0.002)
+    # The clock runs on a little so the node's held-back clock passes the last samples.
+    end = time.time() + 3
+    while time.time() < end:
+        clock_w.write(Clock(clock=stamp_of((time.time() - start) * speed)))
+        drain()
+        time.sleep(0.01)
+    err = stop(node)
+    drain()
+    print(json.dumps({"node_exit": node.returncode, "node_stderr": err, "matched_before_start_s": start - matched_at,
+                      "amcl": amcl, "tf": tfs, "clouds": clouds, "pose_arrays": pose_arrays}))
+
+
 def main():
+    if sys.argv[1] == "--fused":
+        return fused(*sys.argv[2:8])
     if sys.argv[1] == "--scan-chain":
         return scan_chain(*sys.argv[2:8])
     if sys.argv[1] == "--replay":

@@ -300,6 +300,8 @@ pub struct FusedLocalizer<L: LaserModel, M: MotionModel> {
     stats: FusedStats,
     outcome: Option<FusedOutcome>,
     calibrator: Option<OdometryCalibrator>,
+    /// The next scan updates whatever the motion (nav2's `request_nomotion_update`).
+    force_update: bool,
 }
 
 impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
@@ -360,6 +362,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
             stats: FusedStats::default(),
             outcome: None,
             calibrator,
+            force_update: false,
         })
     }
 
@@ -428,7 +431,7 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
         let odom_now = self.odom.map(|(_, p)| p).unwrap_or_default();
         let dt = self.last_update.map_or(1.0, |(t_prev, _)| t - t_prev);
         if let Some((t_prev, odom_prev)) = self.last_update {
-            if !self.update_gate.should_update(odom_prev, odom_now, t - t_prev) {
+            if !std::mem::take(&mut self.force_update) && !self.update_gate.should_update(odom_prev, odom_now, t - t_prev) {
                 self.stats.gated_scans += 1;
                 return None;
             }
@@ -565,6 +568,20 @@ impl<L: LaserModel, M: MotionModel> FusedLocalizer<L, M> {
     /// The configuration.
     pub fn config(&self) -> &FusedConfig {
         &self.cfg
+    }
+
+    /// The next scan updates the filter even when the robot has not moved
+    /// (nav2_amcl's `request_nomotion_update` service).
+    pub fn request_update(&mut self) {
+        self.force_update = true;
+    }
+
+    /// Restarts AMCL uniformly over free space (nav2_amcl's
+    /// `reinitialize_global_localization` service); the disagreement gate
+    /// forgets its state.
+    pub fn reinitialize_global(&mut self) {
+        self.amcl.init_global(&mut self.rng);
+        self.gate.reset();
     }
 
     /// Re-initializes AMCL around `pose` (nav2's `/initialpose`); the
