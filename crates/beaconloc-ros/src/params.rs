@@ -765,6 +765,32 @@ mod tests {
     }
 
     #[test]
+    fn fused_parameters_take_nav2_amcl_names_and_defaults() {
+        let s = NodeParams::from_yaml("beacon_localization:\n  ros__parameters:\n    localizer: fused\n").unwrap().validate().unwrap();
+        let f = s.fused.unwrap();
+        // nav2_amcl's defaults, recovery on; the BLE filter's gate untouched.
+        assert_eq!((f.config.amcl.min_particles, f.config.amcl.max_particles, f.config.amcl.update_min_d_m, f.config.amcl.update_min_a_rad), (500, 2000, 0.25, 0.2));
+        assert_eq!((f.config.amcl.alpha_slow, f.config.amcl.alpha_fast), (0.001, 0.1));
+        assert_eq!((f.laser_model, f.max_beams, f.laser_max_range_m, f.transform_tolerance_s), (LaserModelKind::LikelihoodField, 60, None, 1.0));
+        assert_eq!(f.config.initial_pose, None);
+        assert_eq!(s.config.pf.gate, LocateConfig::default().pf.gate);
+        assert_eq!((s.scan_topic.as_str(), s.map_topic.as_str()), ("/scan", "/map"));
+        let p = NodeParams::from_yaml(
+            "beacon_localization:\n  ros__parameters:\n    robot: r1\n    localizer: fused\n    update_min_d: 0.1\n    set_initial_pose: true\n    initial_pose: {x: 1.0, y: 2.0, yaw: 0.5}\n    laser_model_type: beam\n",
+        )
+        .unwrap();
+        let s = p.validate().unwrap();
+        let f = s.fused.unwrap();
+        assert_eq!(f.config.amcl.update_min_d_m, 0.1);
+        assert_eq!(s.config.pf.gate, LocateConfig::default().pf.gate);
+        assert_eq!(f.config.initial_pose, Some((Pose2::new(1.0, 2.0, 0.5), INITIAL_SIGMA_XY_M, INITIAL_SIGMA_THETA_RAD)));
+        assert_eq!((f.laser_model, s.scan_topic.as_str()), (LaserModelKind::Beam, "/r1/scan"));
+        // Without fused, update_min_d is the BLE filter's gate.
+        let s = NodeParams::from_yaml("beacon_localization:\n  ros__parameters:\n    update_min_d: 0.1\n").unwrap().validate().unwrap();
+        assert_eq!((s.config.pf.gate.min_trans_m, s.fused.is_none()), (0.1, true));
+    }
+
+    #[test]
     fn errors_name_the_parameter() {
         let e = NodeParams::from_yaml("/**:\n  ros__parameters:\n    partcles: 5\n").unwrap_err().to_string();
         assert!(e.contains("unknown field `partcles`"), "{e}");
