@@ -279,6 +279,21 @@ impl NodeCore {
         self.fused.as_mut()?.push_scan(m)
     }
 
+    /// Sets a parameter on the running node (one of
+    /// [`crate::params::LIVE_PARAMETERS`]); the reason when it cannot.
+    pub fn set_parameter(&mut self, name: &str, value: &crate::params::ParamValue) -> std::result::Result<(), String> {
+        self.settings.params.check_live(name, value)?;
+        let mut p = self.settings.params.clone();
+        p.apply(name, value)?;
+        let s = p.validate().map_err(|e| e.to_string())?;
+        self.settings.params = p;
+        self.settings.group_id = s.group_id;
+        if let (Some(f), Some(fs)) = (self.fused.as_mut(), s.fused.as_ref()) {
+            f.set_transform_tolerance(fs.transform_tolerance_s);
+        }
+        Ok(())
+    }
+
     /// The clock reached `now_s`.
     pub fn advance(&mut self, now_s: f64, out: &mut Vec<PoseEstimate>) {
         let n = out.len();

@@ -10,7 +10,10 @@
 use std::time::{Duration, Instant};
 
 use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions, ParameterValue, Publisher, QosProfile, Server, ServiceMapping,
+    ServiceTypeName, Subscription,
+};
 
 use beaconloc_bag::msg::beaconloc_msgs::{BeaconDistances, BeaconMap, LocationTag};
 use beaconloc_bag::msg::geometry_msgs::{PoseArray, PoseWithCovarianceStamped};
@@ -23,8 +26,8 @@ use beaconloc_bag::msg::visualization_msgs::MarkerArray;
 use beaconloc_bag::msg::RosMessage;
 
 use crate::error::{NodeError, Result};
-use crate::node::{AmclSource, Out, Sink, Source, TopicNames};
-use crate::params::{Settings, NODE_NAME};
+use crate::node::{AmclSource, Command, Out, Sink, Source, TopicNames};
+use crate::params::{ParamValue, Settings, NODE_NAME};
 
 fn dds<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
     move |e| NodeError::Dds(format!("{what}: {e:?}"))
@@ -89,6 +92,92 @@ struct FusedInput {
     tf_static: Subscription<TFMessage>,
 }
 
+/// `std_srvs/srv/Empty`'s request and response (an empty ROS structure
+/// carries one placeholder byte on the wire, as rosidl generates it).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EmptyMessage {
+    /// rosidl's `structure_needs_at_least_one_member`.
+    pub structure_needs_at_least_one_member: u8,
+}
+impl ros2_client::Message for EmptyMessage {}
+
+/// `nav2_msgs/srv/SetInitialPose` request.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetInitialPoseRequest {
+    /// The pose, as on `/initialpose`.
+    pub pose: PoseWithCovarianceStamped,
+}
+impl ros2_client::Message for SetInitialPoseRequest {}
+
+/// nav2_amcl's services (fused localizer), served with the "enhanced"
+/// RPC-over-DDS mapping of rmw_fastrtps (and of ros2-client's own
+/// parameter services).
+struct Services {
+    reinit: Server<EmptyMessage, EmptyMessage>,
+    nomotion: Server<EmptyMessage, EmptyMessage>,
+    initial: Server<SetInitialPoseRequest, EmptyMessage>,
+}
+
+/// `ros2 param set`s the parameter services accepted, for the node's loop.
+type ParamSets = std::sync::mpsc::Receiver<(String, ParamValue)>;
+
+fn to_ros(v: &ParamValue) -> ParameterValue {
+    match v {
+        ParamValue::NotSet => ParameterValue::NotSet,
+        ParamValue::Bool(b) => ParameterValue::Boolean(*b),
+        ParamValue::Integer(i) => ParameterValue::Integer(*i),
+        ParamValue::Double(x) => ParameterValue::Double(*x),
+        ParamValue::Str(s) => ParameterValue::String(s.clone()),
+        ParamValue::DoubleArray(v) => ParameterValue::DoubleArray(v.clone()),
+    }
+}
+
+fn from_ros(v: &ParameterValue) -> Option<ParamValue> {
+    Some(match v {
+        ParameterValue::NotSet => ParamValue::NotSet,
+        ParameterValue::Boolean(b) => ParamValue::Bool(*b),
+        ParameterValue::Integer(i) => ParamValue::Integer(*i),
+        ParameterValue::Double(x) => ParamValue::Double(*x),
+        ParameterValue::String(s) => ParamValue::Str(s.clone()),
+        ParameterValue::DoubleArray(v) => ParamValue::DoubleArray(v.clone()),
+        _ => return None,
+    })
+}
+
+/// The node's options: every parameter declared with its value, a
+/// validator that accepts [`crate::params::LIVE_PARAMETERS`] only (and
+/// nothing in a replay), and a set action that hands accepted sets to the
+/// node's loop through `tx`.
+fn node_options(settings: &Settings, live: bool, tx: std::sync::mpsc::Sender<(String, ParamValue)>) -> NodeOptions {
+    let mut o = NodeOptions::new();
+    for (name, v) in settings.params.as_parameters() {
+        // ros2-client declares use_sim_time itself.
+        if name != "use_sim_time" {
+            o = o.declare_parameter(&name, to_ros(&v));
+        }
+    }
+    let current = std::sync::Arc::new(std::sync::Mutex::new(settings.params.clone()));
+    let check = current.clone();
+    let tx = std::sync::Mutex::new(tx);
+    o.parameter_validator(Box::new(move |name, value| {
+        if !live {
+            return Err("a replay takes no parameter changes".into());
+        }
+        let v = from_ros(value).ok_or_else(|| format!("`{name}`: a value of a type this node has no parameter of"))?;
+        check.lock().map_err(|_| "parameter state poisoned".to_string())?.check_live(name, &v)
+    }))
+    .parameter_set_action(Box::new(move |name, value| {
+        let v = from_ros(value).ok_or_else(|| format!("`{name}`: unsupported type"))?;
+        let mut params = current.lock().map_err(|_| "parameter state poisoned".to_string())?;
+        if name == "use_sim_time" || params.value_of(name).as_ref() == Some(&v) {
+            // Declared at start, or set to the value it has: nothing to do.
+            return Ok(());
+        }
+        params.apply(name, &v)?;
+        tx.lock().map_err(|_| "parameter channel poisoned".to_string())?.send((name.to_string(), v)).map_err(|_| "the node has stopped".to_string())
+    }))
+}
+
 /// Where a node's advertisements come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputMode {
@@ -110,6 +199,8 @@ pub struct DdsInput {
     odom_in: Subscription<Odometry>,
     initial_in: Option<Subscription<PoseWithCovarianceStamped>>,
     fused: Option<FusedInput>,
+    services: Option<Services>,
+    param_sets: ParamSets,
     clock: Option<Subscription<Clock>>,
     sim_time: Option<f64>,
     undecodable: Undecodable,
@@ -129,6 +220,8 @@ pub struct Undecodable {
     pub initialpose: usize,
     /// On `/scan`, `/map`, `/tf_static` (fused) and `/clock` (sim time).
     pub fused: usize,
+    /// Service requests (nav2_amcl's services).
+    pub services: usize,
 }
 
 /// Most samples taken from one subscription in one poll: a flood on one
@@ -170,7 +263,9 @@ impl DdsNode {
         let context = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds("joining the DDS domain"))?;
         let ns = settings.namespace.trim_end_matches(NODE_NAME).trim_end_matches('/');
         let node_name = NodeName::new(if ns.is_empty() { "/" } else { ns }, NODE_NAME).map_err(dds("node name"))?;
-        let mut node = context.new_node(node_name, NodeOptions::new()).map_err(dds("creating the node"))?;
+        let (param_tx, param_sets) = std::sync::mpsc::channel();
+        let options = node_options(settings, mode != InputMode::Replay, param_tx);
+        let mut node = context.new_node(node_name, options).map_err(dds("creating the node"))?;
         if let Ok(spinner) = node.spinner() {
             // Graph and parameter services; the pub/sub below works without it.
             std::thread::Builder::new()
@@ -234,7 +329,26 @@ impl DdsNode {
                     true => Some(subscription(&mut node, &topics.clock, best_effort(1))?),
                     false => None,
                 };
-                Some(DdsInput { tag_in, odom_in, initial_in, fused, clock, sim_time: None, undecodable: Undecodable::default() })
+                let services = match &settings.fused {
+                    None => None,
+                    Some(_) => {
+                        let ns = if ns.is_empty() { "/" } else { ns };
+                        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+                        let server = |name: &str, pkg: &str, ty: &str| {
+                            let n = Name::new(ns, name).map_err(dds(name))?;
+                            Ok::<_, NodeError>((n, ServiceTypeName::new(pkg, ty)))
+                        };
+                        let (r, rt) = server("reinitialize_global_localization", "std_srvs", "Empty")?;
+                        let (m, mt) = server("request_nomotion_update", "std_srvs", "Empty")?;
+                        let (i, it) = server("set_initial_pose", "nav2_msgs", "SetInitialPose")?;
+                        Some(Services {
+                            reinit: node.create_server(ServiceMapping::Enhanced, &r, &rt, qos.clone(), qos.clone()).map_err(dds("reinitialize_global_localization"))?,
+                            nomotion: node.create_server(ServiceMapping::Enhanced, &m, &mt, qos.clone(), qos.clone()).map_err(dds("request_nomotion_update"))?,
+                            initial: node.create_server(ServiceMapping::Enhanced, &i, &it, qos.clone(), qos).map_err(dds("set_initial_pose"))?,
+                        })
+                    }
+                };
+                Some(DdsInput { tag_in, odom_in, initial_in, fused, services, param_sets, clock, sim_time: None, undecodable: Undecodable::default() })
             }
         };
         let initialpose = match settings.supervisor {
@@ -336,6 +450,43 @@ impl Source for DdsInput {
                 take_all(m, maps, &mut self.undecodable.fused);
             }
             take_all(&f.tf_static, tf_static, &mut self.undecodable.fused);
+        }
+        Ok(())
+    }
+
+    fn poll_commands(&mut self, commands: &mut Vec<Command>) -> Result<()> {
+        commands.extend(self.param_sets.try_iter().take(MAX_TAKE_PER_POLL).map(|(n, v)| Command::SetParameter(n, v)));
+        let Some(s) = &self.services else { return Ok(()) };
+        // Each call is answered once queued: the loop applies it before its next input.
+        for _ in 0..MAX_TAKE_PER_POLL {
+            match s.reinit.receive_request() {
+                Ok(Some((id, _))) => {
+                    commands.push(Command::ReinitializeGlobal);
+                    let _ = s.reinit.send_response(id, EmptyMessage::default());
+                }
+                Ok(None) => break,
+                Err(_) => self.undecodable.services += 1,
+            }
+        }
+        for _ in 0..MAX_TAKE_PER_POLL {
+            match s.nomotion.receive_request() {
+                Ok(Some((id, _))) => {
+                    commands.push(Command::NomotionUpdate);
+                    let _ = s.nomotion.send_response(id, EmptyMessage::default());
+                }
+                Ok(None) => break,
+                Err(_) => self.undecodable.services += 1,
+            }
+        }
+        for _ in 0..MAX_TAKE_PER_POLL {
+            match s.initial.receive_request() {
+                Ok(Some((id, r))) => {
+                    commands.push(Command::SetInitialPose(Box::new(r.pose)));
+                    let _ = s.initial.send_response(id, EmptyMessage::default());
+                }
+                Ok(None) => break,
+                Err(_) => self.undecodable.services += 1,
+            }
         }
         Ok(())
     }

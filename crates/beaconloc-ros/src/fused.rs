@@ -283,6 +283,11 @@ impl FusedCore {
         }
     }
 
+    /// `transform_tolerance`, s (a live parameter).
+    pub fn set_transform_tolerance(&mut self, s: f64) {
+        self.settings.transform_tolerance_s = s;
+    }
+
     /// `reinitialize_global_localization`: uniform over free space (before
     /// the filter runs: it will start so).
     pub fn reinitialize_global(&mut self) {

@@ -263,6 +263,22 @@ impl Sink for McapSink {
     }
 }
 
+/// A request to the running node (a service call, a parameter set).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// `reinitialize_global_localization` (std_srvs/Empty): the fused
+    /// localizer restarts uniformly over free space.
+    ReinitializeGlobal,
+    /// `request_nomotion_update` (std_srvs/Empty): the next scan updates
+    /// the fused localizer even without motion.
+    NomotionUpdate,
+    /// `set_initial_pose` (nav2_msgs/SetInitialPose): as an `/initialpose`.
+    SetInitialPose(Box<PoseWithCovarianceStamped>),
+    /// A parameter set through the parameter services, already accepted
+    /// by [`crate::params::NodeParams::check_live`].
+    SetParameter(String, crate::params::ParamValue),
+}
+
 /// Live input: whatever arrived since the last call.
 pub trait Source {
     /// Appends the advertisements and odometry received since the last call.
@@ -277,6 +293,11 @@ pub trait Source {
     /// Appends the scans, maps and static transforms received since the
     /// last call (`localizer: fused`; none by default).
     fn poll_fused(&mut self, _scans: &mut Vec<LaserScan>, _maps: &mut Vec<OccupancyGrid>, _tf_static: &mut Vec<TFMessage>) -> Result<()> {
+        Ok(())
+    }
+
+    /// Appends the commands received since the last call (none by default).
+    fn poll_commands(&mut self, _commands: &mut Vec<Command>) -> Result<()> {
         Ok(())
     }
 
@@ -335,6 +356,12 @@ pub struct RunReport {
     pub poses: Vec<PoseEstimate>,
     /// Fused localizer updates (`amcl_pose` messages).
     pub amcl_count: usize,
+    /// Commands applied: service calls and parameter sets (refused sets
+    /// never reach the node: the parameter service answers them).
+    pub commands: usize,
+    /// ... of which parameter sets the node could not apply (the reasons
+    /// on stderr; the services' check passed, so none is expected).
+    pub failed_commands: usize,
     /// ... their poses, as `poses`.
     pub amcl_poses: Vec<PoseEstimate>,
 }
@@ -547,6 +574,32 @@ impl<'a> Node<'a> {
         self.publish_estimates(&mut est)
     }
 
+    /// Applies a command when it arrives.
+    fn apply(&mut self, c: Command) {
+        self.report.commands += 1;
+        match c {
+            Command::ReinitializeGlobal => {
+                if let Some(f) = self.core.fused_mut() {
+                    f.reinitialize_global();
+                }
+            }
+            Command::NomotionUpdate => {
+                if let Some(f) = self.core.fused_mut() {
+                    f.request_nomotion_update();
+                }
+            }
+            Command::SetInitialPose(m) => {
+                self.core.push_initial_pose(&m);
+            }
+            Command::SetParameter(name, value) => {
+                if let Err(e) = self.core.set_parameter(&name, &value) {
+                    self.report.failed_commands += 1;
+                    eprintln!("parameter {name}: {e}");
+                }
+            }
+        }
+    }
+
     /// Runs on live input until `stop` is set or `duration` passes. The
     /// clock is the wall clock (seconds since the epoch, as ROS stamps
     /// are) held back by `tick_latency_s`; inputs wait in a reorder buffer
@@ -559,7 +612,6 @@ impl<'a> Node<'a> {
         let start = Instant::now();
         let wall = || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
         let sim = self.core.settings().params.use_sim_time;
-        let latency = self.core.settings().params.tick_latency_s;
         let period = Duration::from_secs_f64(self.core.settings().config.period_s);
         // With sim time the node's clock is /clock's (none yet: nothing is due).
         let clock = |src: &mut dyn Source| if sim { src.sim_time() } else { Some(wall()) };
@@ -571,8 +623,15 @@ impl<'a> Node<'a> {
         let mut pending: Vec<(i64, u8, Ev)> = Vec::new();
         let mut initial = Vec::new();
         let (mut scans, mut maps, mut tf_static, mut amcl) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut commands = Vec::new();
         while !stop.load(Ordering::Relaxed) && duration.is_none_or(|d| start.elapsed() < d) {
+            // Read each time round: `tick_latency_s` may be set live.
+            let latency = self.core.settings().params.tick_latency_s;
             source.poll(&mut tags, &mut odom)?;
+            source.poll_commands(&mut commands)?;
+            for c in commands.drain(..) {
+                self.apply(c);
+            }
             source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
             if let Some(f) = self.core.fused_mut() {
                 // The map and the mounts apply when they arrive.

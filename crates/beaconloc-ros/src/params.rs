@@ -21,7 +21,7 @@
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use beaconloc::rssi::filter::FilterSpec;
 use beaconloc::pipeline::{Calibrate, LikelihoodChoice, LikelihoodKind, LocateConfig, Method, MotionChoice, MotionKind};
@@ -38,7 +38,7 @@ use crate::error::{NodeError, Result};
 pub const NODE_NAME: &str = "beacon_localization";
 
 /// Every parameter of the node, with its default.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NodeParams {
     /// Robot name: topics live under `/<robot>/beacon_localization` (empty: `/beacon_localization`).
@@ -202,7 +202,7 @@ pub struct NodeParams {
 }
 
 /// nav2_amcl's `initial_pose` parameter group.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialPoseParam {
     /// m, in the map frame.
@@ -213,6 +213,113 @@ pub struct InitialPoseParam {
     pub z: f64,
     /// rad.
     pub yaw: f64,
+}
+
+/// A parameter's value as the ROS 2 parameter services carry it
+/// (`rcl_interfaces/ParameterValue`, the types this node uses).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamValue {
+    /// Not set (an optional parameter left at its default).
+    NotSet,
+    /// `bool`.
+    Bool(bool),
+    /// `int64`.
+    Integer(i64),
+    /// `float64`.
+    Double(f64),
+    /// `string`.
+    Str(String),
+    /// `float64[]`.
+    DoubleArray(Vec<f64>),
+}
+
+/// The parameters a running node changes when set (`ros2 param set`);
+/// setting any other is refused: it takes effect only when the node starts.
+pub const LIVE_PARAMETERS: &[&str] = &["publish_tf", "tick_latency_s", "fallback_sigma_m", "group_id", "transform_tolerance"];
+
+impl NodeParams {
+    /// Every parameter as the parameter services list it: nested groups
+    /// flattened with dots (`initial_pose.x`), as ROS 2 does.
+    pub fn as_parameters(&self) -> Vec<(String, ParamValue)> {
+        fn walk(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<(String, ParamValue)>) {
+            use serde_yaml_ng::Value as V;
+            let value = match v {
+                V::Mapping(m) => {
+                    for (k, v) in m {
+                        let k = k.as_str().unwrap_or_default();
+                        let name = if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+                        walk(&name, v, out);
+                    }
+                    return;
+                }
+                V::Null => ParamValue::NotSet,
+                V::Bool(b) => ParamValue::Bool(*b),
+                V::Number(n) if n.is_i64() => ParamValue::Integer(n.as_i64().unwrap_or_default()),
+                V::Number(n) => ParamValue::Double(n.as_f64().unwrap_or_default()),
+                V::String(s) => ParamValue::Str(s.clone()),
+                V::Sequence(items) => ParamValue::DoubleArray(items.iter().filter_map(|x| x.as_f64()).collect()),
+                V::Tagged(t) => return walk(prefix, &t.value, out),
+            };
+            out.push((prefix.to_string(), value));
+        }
+        let mut out = Vec::new();
+        if let Ok(v) = serde_yaml_ng::to_value(self) {
+            walk("", &v, &mut out);
+        }
+        out
+    }
+
+    /// Whether `name` may be set to `value` on a running node: one of
+    /// [`LIVE_PARAMETERS`], with its type and a valid value; the reason otherwise.
+    pub fn check_live(&self, name: &str, value: &ParamValue) -> std::result::Result<(), String> {
+        if self.value_of(name).as_ref() == Some(value) {
+            // Setting the value it has (the services declaring it) changes nothing.
+            return Ok(());
+        }
+        if !LIVE_PARAMETERS.contains(&name) {
+            return Err(match self.as_parameters().iter().any(|(n, _)| n == name) {
+                true => format!("`{name}` takes effect only when the node starts: set it in the parameter file and restart (live: {})", LIVE_PARAMETERS.join(", ")),
+                false => format!("no parameter `{name}`"),
+            });
+        }
+        let mut p = self.clone();
+        p.apply(name, value)?;
+        p.validate().map(|_| ()).map_err(|e| e.to_string())
+    }
+
+    /// The value of parameter `name` ([`Self::as_parameters`]'s names).
+    pub fn value_of(&self, name: &str) -> Option<ParamValue> {
+        self.as_parameters().into_iter().find(|(n, _)| n == name).map(|(_, v)| v)
+    }
+
+    /// Sets `name` (one of [`LIVE_PARAMETERS`]) to `value`, checking its
+    /// type; setting the value it has changes nothing.
+    pub fn apply(&mut self, name: &str, value: &ParamValue) -> std::result::Result<(), String> {
+        if self.value_of(name).as_ref() == Some(value) {
+            return Ok(());
+        }
+        let wrong = |want: &str| Err(format!("`{name}` is a {want}, not {value:?}"));
+        match (name, value) {
+            ("publish_tf", ParamValue::Bool(b)) => self.publish_tf = *b,
+            ("publish_tf", _) => return wrong("bool"),
+            ("group_id", ParamValue::Integer(g)) => self.group_id = *g,
+            ("group_id", _) => return wrong("integer"),
+            ("tick_latency_s" | "fallback_sigma_m" | "transform_tolerance", v) => {
+                let x = match v {
+                    ParamValue::Double(x) => *x,
+                    ParamValue::Integer(i) => *i as f64,
+                    _ => return wrong("double"),
+                };
+                match name {
+                    "tick_latency_s" => self.tick_latency_s = x,
+                    "fallback_sigma_m" => self.fallback_sigma_m = x,
+                    _ => self.transform_tolerance = x,
+                }
+            }
+            _ => return Err(format!("`{name}` cannot be set on a running node")),
+        }
+        Ok(())
+    }
 }
 
 /// The core's default likelihood: its name and outlier weight.
@@ -788,6 +895,30 @@ mod tests {
         // Without fused, update_min_d is the BLE filter's gate.
         let s = NodeParams::from_yaml("beacon_localization:\n  ros__parameters:\n    update_min_d: 0.1\n").unwrap().validate().unwrap();
         assert_eq!((s.config.pf.gate.min_trans_m, s.fused.is_none()), (0.1, true));
+    }
+
+    #[test]
+    fn parameters_are_listed_flattened_and_only_live_ones_may_change() {
+        let p = NodeParams::default();
+        let all = p.as_parameters();
+        assert!(all.contains(&("initial_pose.x".to_string(), ParamValue::Double(0.0))));
+        assert!(all.contains(&("localizer".to_string(), ParamValue::Str("ble".into()))));
+        assert!(all.contains(&("update_min_d".to_string(), ParamValue::NotSet)));
+        assert!(all.contains(&("alpha".to_string(), ParamValue::DoubleArray(vec![]))));
+        assert_eq!(all.len(), all.iter().map(|(n, _)| n).collect::<std::collections::BTreeSet<_>>().len(), "names are unique");
+        assert!(p.check_live("transform_tolerance", &ParamValue::Double(0.5)).is_ok());
+        assert!(p.check_live("group_id", &ParamValue::Integer(7)).is_ok());
+        // The value it has: nothing changes, so nothing is refused.
+        assert!(p.check_live("max_particles", &ParamValue::Integer(2000)).is_ok());
+        let e = p.check_live("max_particles", &ParamValue::Integer(100)).unwrap_err();
+        assert!(e.contains("restart") && e.contains("publish_tf"), "{e}");
+        assert!(p.check_live("publish_tf", &ParamValue::Str("yes".into())).unwrap_err().contains("bool"));
+        assert!(p.check_live("tick_latency_s", &ParamValue::Double(-1.0)).unwrap_err().contains("tick_latency_s"));
+        assert!(p.check_live("group_id", &ParamValue::Integer(-3)).is_err());
+        assert!(p.check_live("no_such", &ParamValue::Bool(true)).unwrap_err().contains("no parameter"));
+        let mut q = p.clone();
+        q.apply("tick_latency_s", &ParamValue::Integer(1)).unwrap();
+        assert_eq!(q.tick_latency_s, 1.0);
     }
 
     #[test]

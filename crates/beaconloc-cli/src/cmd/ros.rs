@@ -378,14 +378,15 @@ pub fn run(a: RosArgs) -> Result<()> {
     };
     undecodable.amcl_pose = amcl.as_ref().map_or(0, |a| a.undecodable());
     eprintln!(
-        "skipped: {} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose, {} scan/map/tf_static/clock)",
+        "skipped: {} location_tag with a bad stamp; {} samples that did not decode ({} location_tag, {} odometry, {} amcl_pose, {} initialpose, {} scan/map/tf_static/clock, {} service requests)",
         st.bad_stamps,
-        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose + undecodable.initialpose + undecodable.fused,
+        undecodable.location_tag + undecodable.odom + undecodable.amcl_pose + undecodable.initialpose + undecodable.fused + undecodable.services,
         undecodable.location_tag,
         undecodable.odom,
         undecodable.amcl_pose,
         undecodable.initialpose,
-        undecodable.fused
+        undecodable.fused,
+        undecodable.services
     );
     t.close()
 }
@@ -437,6 +438,9 @@ fn summary(node: Node<'_>) -> beaconloc_ros::core::NodeStats {
         }
     }
     let report = node.into_report();
+    if report.commands > 0 {
+        eprintln!("{} service calls and parameter sets applied ({} parameter sets failed)", report.commands, report.failed_commands);
+    }
     eprintln!(
         "{} poses; received {} location_tag ({} unknown beacons, {} other group), {} odometry ({} unusable); {} samples dropped by the localizer",
         report.pose_count,

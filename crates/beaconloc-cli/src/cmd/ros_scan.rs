@@ -141,6 +141,13 @@ impl Source for ScanSource {
         }
     }
 
+    fn poll_commands(&mut self, commands: &mut Vec<beaconloc_ros::node::Command>) -> beaconloc_ros::Result<()> {
+        match self.odom.as_mut() {
+            Some(o) => o.poll_commands(commands),
+            None => Ok(()),
+        }
+    }
+
     fn sim_time(&mut self) -> Option<f64> {
         self.odom.as_mut()?.sim_time()
     }

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float32, float64, int8, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import array, float32, float64, int8, int32, int64, sequence, uint8, uint32, uint64
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
@@ -210,6 +210,148 @@ class ParticleCloud(IdlStruct, typename="nav2_msgs::msg::dds_::ParticleCloud_"):
 class PoseArray(IdlStruct, typename="geometry_msgs::msg::dds_::PoseArray_"):
     header: Header
     poses: sequence[Pose]
+
+
+# Services (RPC over DDS, the "enhanced" mapping of rmw_fastrtps: no header
+# in the payload; one call at a time, so a reply pairs with its request).
+@dataclass
+class EmptyRequest(IdlStruct, typename="std_srvs::srv::dds_::Empty_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class EmptyResponse(IdlStruct, typename="std_srvs::srv::dds_::Empty_Response_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class SetInitialPoseRequest(IdlStruct, typename="nav2_msgs::srv::dds_::SetInitialPose_Request_"):
+    pose: PoseWithCovarianceStamped
+
+
+@dataclass
+class SetInitialPoseResponse(IdlStruct, typename="nav2_msgs::srv::dds_::SetInitialPose_Response_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class ParameterValue(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterValue_"):
+    type: uint8
+    bool_value: bool
+    integer_value: int64
+    double_value: float64
+    string_value: str
+    byte_array_value: sequence[uint8]
+    bool_array_value: sequence[bool]
+    integer_array_value: sequence[int64]
+    double_array_value: sequence[float64]
+    string_array_value: sequence[str]
+
+
+@dataclass
+class Parameter(IdlStruct, typename="rcl_interfaces::msg::dds_::Parameter_"):
+    name: str
+    value: ParameterValue
+
+
+@dataclass
+class SetParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::SetParametersResult_"):
+    successful: bool
+    reason: str
+
+
+@dataclass
+class GetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Request_"):
+    names: sequence[str]
+
+
+@dataclass
+class GetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Response_"):
+    values: sequence[ParameterValue]
+
+
+@dataclass
+class SetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
+    parameters: sequence[Parameter]
+
+
+@dataclass
+class SetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Response_"):
+    results: sequence[SetParametersResult]
+
+
+@dataclass
+class ListParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::ListParametersResult_"):
+    names: sequence[str]
+    prefixes: sequence[str]
+
+
+@dataclass
+class ListParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Request_"):
+    prefixes: sequence[str]
+    depth: uint64
+
+
+@dataclass
+class ListParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Response_"):
+    result: ListParametersResult
+
+
+def param_value(v):
+    """rcl_interfaces/ParameterValue of a Python bool, int, float or str."""
+    kind = {bool: 1, int: 2, float: 3, str: 4}[type(v)]
+    return ParameterValue(type=kind, bool_value=v if kind == 1 else False, integer_value=v if kind == 2 else 0,
+                          double_value=v if kind == 3 else 0.0, string_value=v if kind == 4 else "",
+                          byte_array_value=[], bool_array_value=[], integer_array_value=[], double_array_value=[], string_array_value=[])
+
+
+def plain(v):
+    return [None, v.bool_value, v.integer_value, v.double_value, v.string_value][v.type] if v.type <= 4 else list(v.double_array_value)
+
+
+class ServiceClient:
+    """A client of one service: rq/<name>Request out, rr/<name>Reply in."""
+
+    def __init__(self, dp, name, req, resp):
+        q = Qos(RELIABLE, Policy.History.KeepLast(10), XCDR1)
+        self.w = DataWriter(dp, Topic(dp, f"rq/{name}Request", req), qos=q)
+        self.r = DataReader(dp, Topic(dp, f"rr/{name}Reply", resp), qos=q)
+        self.resp = resp
+
+    def ready(self):
+        return bool(self.w.get_matched_subscriptions() and self.r.get_matched_publications())
+
+    def call(self, request, timeout=10.0):
+        deadline = time.time() + timeout
+        while not self.ready():
+            if time.time() > deadline:
+                raise SystemExit("service not matched: " + self.w.topic.name)
+            time.sleep(0.05)
+        self.w.write(request)
+        while time.time() < deadline:
+            for m in self.r.take(N=10):
+                if isinstance(m, self.resp):
+                    return m
+            time.sleep(0.01)
+        raise SystemExit("no reply on " + self.r.topic.name)
+
+
+def parameters_round_trip(dp):
+    """ros2 param list / get / set through rcl_interfaces, as the ros2 CLI
+    calls them: a live parameter set and read back, two refused sets."""
+    node = "beacon_localization"
+    get = ServiceClient(dp, f"{node}/get_parameters", GetParametersRequest, GetParametersResponse)
+    set_ = ServiceClient(dp, f"{node}/set_parameters", SetParametersRequest, SetParametersResponse)
+    lst = ServiceClient(dp, f"{node}/list_parameters", ListParametersRequest, ListParametersResponse)
+    names = lst.call(ListParametersRequest(prefixes=[], depth=0)).result.names
+    before = [plain(v) for v in get.call(GetParametersRequest(names=["localizer", "max_particles", "transform_tolerance"])).values]
+    results = set_.call(SetParametersRequest(parameters=[
+        Parameter(name="transform_tolerance", value=param_value(0.5)),
+        Parameter(name="max_particles", value=param_value(100)),
+        Parameter(name="publish_tf", value=param_value("yes")),
+    ])).results
+    after = [plain(v) for v in get.call(GetParametersRequest(names=["transform_tolerance", "max_particles"])).values]
+    return {"names": list(names), "before": before, "set": [[r.successful, r.reason] for r in results], "after": after}
 
 
 # Random bytes under each subscribed topic's ROS type name: what a broken or
@@ -518,6 +660,10 @@ def fused(exe, params, beacons, scenario, start, speed):
     else:
         node.kill()
         raise SystemExit("no DDS match with the node within 30 s: " + node.stderr.read())
+    params_report = parameters_round_trip(dp)
+    reinit_c = ServiceClient(dp, "reinitialize_global_localization", EmptyRequest, EmptyResponse)
+    nomotion_c = ServiceClient(dp, "request_nomotion_update", EmptyRequest, EmptyResponse)
+    initial_c = ServiceClient(dp, "set_initial_pose", SetInitialPoseRequest, SetInitialPoseResponse)
     matched_at = time.time()
     if matched_at > start:
         node.kill()
@@ -540,8 +686,15 @@ def fused(exe, params, beacons, scenario, start, speed):
                             yaw_of(t.transform.rotation)] for t in m.transforms if t.child_frame_id != "base_link")
         for c in cloud_r.take(N=100):
             if isinstance(c, ParticleCloud):
-                clouds.append([secs(c.header.stamp), len(c.particles), sum(p.weight for p in c.particles)])
-        pose_arrays.extend(len(a.poses) for a in poses_r.take(N=100) if isinstance(a, PoseArray))
+                xs = [p.pose.position.x for p in c.particles]
+                mx = sum(xs) / max(len(xs), 1)
+                spread = math.sqrt(sum((x - mx) ** 2 for x in xs) / max(len(xs), 1))
+                clouds.append([secs(c.header.stamp), len(c.particles), sum(p.weight for p in c.particles), spread])
+        for a in poses_r.take(N=100):
+            if isinstance(a, PoseArray):
+                xs = [p.position.x for p in a.poses]
+                mx = sum(xs) / max(len(xs), 1)
+                pose_arrays.append([secs(a.header.stamp), len(xs), math.sqrt(sum((x - mx) ** 2 for x in xs) / max(len(xs), 1))])
 
     while time.time() < start:
         time.sleep(0.005)
@@ -578,10 +731,50 @@ def fused(exe, params, beacons, scenario, start, speed):
         clock_w.write(Clock(clock=stamp_of((time.time() - start) * speed)))
         drain()
         time.sleep(0.01)
+    # The services, after the data: set_initial_pose, then a scan with no
+    # motion (request_nomotion_update makes it update); then
+    # reinitialize_global_localization and another such scan.
+    t_last = events[-1][0]
+    last_scan = [e for e in events if e[1] == 1][-1][2]
+
+    def scan_at(t):
+        ranges = [float(x) for x in last_scan["ranges"].split()]
+        amin, inc = float(last_scan["angle_min"]), float(last_scan["angle_increment"])
+        scan_w.write(LaserScan(header=Header(stamp=stamp_of(t), frame_id="laser"), angle_min=amin, angle_max=amin + inc * (len(ranges) - 1),
+                               angle_increment=inc, time_increment=0.0, scan_time=0.0, range_min=float(last_scan["range_min"]),
+                               range_max=float(last_scan["range_max"]), ranges=ranges, intensities=[]))
+
+    def pose_after(t):
+        deadline = time.time() + 10
+        while time.time() < deadline:
+            clock_w.write(Clock(clock=stamp_of(t + 2.0)))
+            drain()
+            got = [a for a in amcl if abs(a[0] - t) < 1e-6]
+            if got:
+                return got[0]
+            time.sleep(0.02)
+        return None
+
+    cov = [0.0] * 36
+    cov[0] = cov[7] = 0.01
+    cov[35] = 0.01
+    target = PoseWithCovarianceStamped(header=Header(stamp=stamp_of(t_last + 1.0), frame_id="map"), pose=PoseWithCovariance(
+        pose=Pose(position=Point(x=3.0, y=3.0, z=0.0), orientation=quat(0.0)), covariance=cov))
+    services = {"set_initial_pose": initial_c.call(SetInitialPoseRequest(pose=target)) is not None,
+                "request_nomotion_update": nomotion_c.call(EmptyRequest(structure_needs_at_least_one_member=0)) is not None}
+    time.sleep(0.2)
+    scan_at(t_last + 1.0)
+    services["after_initial_pose"] = pose_after(t_last + 1.0)
+    services["reinitialize_global_localization"] = reinit_c.call(EmptyRequest(structure_needs_at_least_one_member=0)) is not None
+    nomotion_c.call(EmptyRequest(structure_needs_at_least_one_member=0))
+    time.sleep(0.2)
+    scan_at(t_last + 2.0)
+    services["after_global"] = pose_after(t_last + 2.0)
     err = stop(node)
     drain()
     print(json.dumps({"node_exit": node.returncode, "node_stderr": err, "matched_before_start_s": start - matched_at,
-                      "amcl": amcl, "tf": tfs, "clouds": clouds, "pose_arrays": pose_arrays}))
+                      "amcl": amcl, "tf": tfs, "clouds": clouds, "pose_arrays": pose_arrays, "parameters": params_report,
+                      "services": services, "t_last": t_last}))
 
 
 def main():
