@@ -722,3 +722,32 @@ fn the_bringup_package_parameters_load_and_its_launch_file_starts_a_valid_comman
         assert!(check.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&check.stderr));
     }
 }
+
+#[test]
+fn a_managed_node_publishes_only_while_active_and_takes_each_lifecycle_transition() {
+    let Some(py) = python() else { return };
+    let v = live_peer(&py, &["--lifecycle"], "    method: pf\n    filter: ab\n    group_id: 7\n    managed: true\n    autostart: false\n");
+    let log = v["node_stderr"].as_str().unwrap();
+    eprintln!("{log}");
+    let s = &v["steps"];
+    // Unconfigured, then inactive: nothing published (not even the latched
+    // beacon frames), an activate before configure refused.
+    assert_eq!((s["initial_state"].as_u64(), s["poses_unconfigured"].as_u64()), (Some(1), Some(0)), "{s}");
+    assert_eq!((&s["activate_unconfigured"], &s["configure"]), (&serde_json::json!(false), &serde_json::json!(true)), "{s}");
+    assert_eq!((s["state_after_configure"].as_u64(), s["poses_inactive"].as_u64(), s["tf_static_inactive"].as_u64()), (Some(2), Some(0), Some(0)), "{s}");
+    assert_eq!(s["available_inactive"], serde_json::json!(["activate", "cleanup", "shutdown"]));
+    // Active: bl_pose (the robot is parked: the filter updates every
+    // update_max_interval_s, 1 s, over the 3 s fed) and the static frames.
+    assert_eq!((&s["activate"], s["state_after_activate"].as_u64()), (&serde_json::json!(true), Some(3)), "{s}");
+    assert!(s["poses_active"].as_u64().unwrap() >= 2 && s["tf_static_active"].as_u64().unwrap() >= 1, "{s}");
+    // Deactivated: none after (half a second for what was in flight).
+    assert_eq!((&s["deactivate"], s["poses_after_deactivate"].as_u64()), (&serde_json::json!(true), Some(0)), "{s}");
+    assert_eq!((&s["cleanup"], s["state_after_cleanup"].as_u64(), &s["shutdown"]), (&serde_json::json!(true), Some(1), &serde_json::json!(true)), "{s}");
+    // Shutdown ends the node by itself, cleanly.
+    assert_eq!(v["node_exit"], 0, "{log}");
+    assert_eq!(
+        v["events"],
+        serde_json::json!([[1, "configure", 1, 2], [3, "activate", 2, 3], [4, "deactivate", 3, 2], [2, "cleanup", 2, 1], [5, "shutdown", 1, 4]])
+    );
+    assert!(log.contains("inputs dropped while the managed node was not active"), "{log}");
+}

@@ -112,6 +112,10 @@ pub struct NodeCore {
     map: Option<beaconloc_bag::msg::nav_msgs::OccupancyGrid>,
     supervisor: Option<Supervisor>,
     fused: Option<FusedCore>,
+    /// What the node was built from (beacons, calibration, survey), for [`Self::reset`].
+    base: Scenario,
+    /// The map as read from its file, for [`Self::reset`].
+    map_grid: Option<beaconloc::world::grid::OccupancyGrid>,
 }
 
 impl NodeCore {
@@ -150,7 +154,23 @@ impl NodeCore {
             map: None,
             supervisor,
             fused,
+            base: Scenario { beacons: s.beacons.clone(), calibration: s.calibration.clone(), fingerprints: s.fingerprints.clone(), ..Default::default() },
+            map_grid: None,
         })
+    }
+
+    /// Starts the localizers afresh (a lifecycle cleanup): the filters
+    /// rebuilt from the settings, the map kept, the counts kept.
+    pub fn reset(&mut self) -> Result<()> {
+        let mut fresh = NodeCore::new(self.settings.clone(), &self.base, self.with_odometry)?;
+        match (self.map.take(), self.map_grid.take()) {
+            (Some(m), Some(g)) => fresh.set_map_grid(m, g),
+            (Some(m), None) => fresh.set_map(m),
+            _ => {}
+        }
+        fresh.stats = std::mem::take(&mut self.stats);
+        *self = fresh;
+        Ok(())
     }
 
     /// Sets the occupancy grid published on `/map` (see [`crate::map`]).
@@ -166,9 +186,10 @@ impl NodeCore {
     /// localizer uses that grid (the message's resolution is a float32).
     pub fn set_map_grid(&mut self, map: beaconloc_bag::msg::nav_msgs::OccupancyGrid, grid: beaconloc::world::grid::OccupancyGrid) {
         if let Some(f) = &mut self.fused {
-            f.set_map_grid(&map, grid);
+            f.set_map_grid(&map, grid.clone());
         }
         self.map = Some(map);
+        self.map_grid = Some(grid);
     }
 
     /// The occupancy grid, stamped `t_s`, when there is one.

@@ -27,6 +27,7 @@ use beaconloc_bag::msg::RosMessage;
 
 use crate::error::{NodeError, Result};
 use crate::node::{AmclSource, Command, Out, Sink, Source, TopicNames};
+use crate::lifecycle::{Lifecycle, State as LifecycleState, Transition};
 use crate::params::{ParamValue, Settings, NODE_NAME};
 
 fn dds<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> NodeError + '_ {
@@ -118,6 +119,167 @@ struct Services {
     initial: Server<SetInitialPoseRequest, EmptyMessage>,
 }
 
+/// `lifecycle_msgs/msg/State`.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StateMsg {
+    /// The state id (1 unconfigured, 2 inactive, 3 active, 4 finalized).
+    pub id: u8,
+    /// Its label.
+    pub label: String,
+}
+impl ros2_client::Message for StateMsg {}
+
+/// `lifecycle_msgs/msg/Transition`.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TransitionMsg {
+    /// The transition id (1 configure, 2 cleanup, 3 activate, 4 deactivate, 5-7 shutdown).
+    pub id: u8,
+    /// Its label (used when the id is 0, as rclcpp does).
+    pub label: String,
+}
+
+/// `lifecycle_msgs/srv/ChangeState` request.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChangeStateRequest {
+    /// The transition asked for.
+    pub transition: TransitionMsg,
+}
+impl ros2_client::Message for ChangeStateRequest {}
+
+/// `lifecycle_msgs/srv/ChangeState` response.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChangeStateResponse {
+    /// Whether the transition was taken.
+    pub success: bool,
+}
+impl ros2_client::Message for ChangeStateResponse {}
+
+/// `lifecycle_msgs/srv/GetState` response.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GetStateResponse {
+    /// The state now.
+    pub current_state: StateMsg,
+}
+impl ros2_client::Message for GetStateResponse {}
+
+/// `lifecycle_msgs/msg/TransitionDescription`.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TransitionDescription {
+    /// The transition.
+    pub transition: TransitionMsg,
+    /// From.
+    pub start_state: StateMsg,
+    /// To.
+    pub goal_state: StateMsg,
+}
+
+/// `lifecycle_msgs/srv/GetAvailableTransitions` response.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GetAvailableTransitionsResponse {
+    /// The transitions valid now.
+    pub available_transitions: Vec<TransitionDescription>,
+}
+impl ros2_client::Message for GetAvailableTransitionsResponse {}
+
+/// `lifecycle_msgs/srv/GetAvailableStates` response.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GetAvailableStatesResponse {
+    /// Every primary state.
+    pub available_states: Vec<StateMsg>,
+}
+impl ros2_client::Message for GetAvailableStatesResponse {}
+
+/// `lifecycle_msgs/msg/TransitionEvent`, on `<node>/transition_event`.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TransitionEvent {
+    /// Nanoseconds since the epoch.
+    pub timestamp: u64,
+    /// The transition.
+    pub transition: TransitionMsg,
+    /// From.
+    pub start_state: StateMsg,
+    /// To.
+    pub goal_state: StateMsg,
+}
+
+impl RosMessage for TransitionEvent {
+    const TYPE_NAME: &'static str = "lifecycle_msgs/msg/TransitionEvent";
+    const DEFINITION: &'static str = "uint64 timestamp\nTransition transition\nState start_state\nState goal_state\n";
+}
+
+fn state_msg(s: LifecycleState) -> StateMsg {
+    StateMsg { id: s.id(), label: s.label().into() }
+}
+
+/// A managed node's lifecycle services, its state machine and its
+/// `transition_event` publisher. One event per transition, from its start
+/// to its goal primary state (rclcpp also reports the intermediate states,
+/// `configuring` and so on, which this node passes through at once).
+struct LifecycleServers {
+    machine: Lifecycle,
+    change: Server<ChangeStateRequest, ChangeStateResponse>,
+    get: Server<EmptyMessage, GetStateResponse>,
+    transitions: Server<EmptyMessage, GetAvailableTransitionsResponse>,
+    states: Server<EmptyMessage, GetAvailableStatesResponse>,
+    events: Publisher<TransitionEvent>,
+}
+
+impl LifecycleServers {
+    /// Takes `t` if valid: the event published, the command queued.
+    fn take(&mut self, t: Transition, commands: &mut Vec<Command>) -> bool {
+        let Some((start, goal)) = self.machine.take(t) else { return false };
+        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        let _ = self.events.publish(TransitionEvent {
+            timestamp: now,
+            transition: TransitionMsg { id: t.id_from(start), label: t.label().into() },
+            start_state: state_msg(start),
+            goal_state: state_msg(goal),
+        });
+        commands.push(Command::Lifecycle(t));
+        true
+    }
+
+    fn poll(&mut self, commands: &mut Vec<Command>, bad: &mut usize) {
+        for _ in 0..MAX_TAKE_PER_POLL {
+            match self.change.receive_request() {
+                Ok(Some((id, r))) => {
+                    let t = match r.transition.id {
+                        0 => [Transition::Configure, Transition::Cleanup, Transition::Activate, Transition::Deactivate, Transition::Shutdown]
+                            .into_iter()
+                            .find(|t| t.label() == r.transition.label),
+                        n => Transition::from_id(n),
+                    };
+                    let success = t.is_some_and(|t| self.take(t, commands));
+                    let _ = self.change.send_response(id, ChangeStateResponse { success });
+                }
+                Ok(None) => break,
+                Err(_) => *bad += 1,
+            }
+        }
+        while let Ok(Some((id, _))) = self.get.receive_request() {
+            let _ = self.get.send_response(id, GetStateResponse { current_state: state_msg(self.machine.state()) });
+        }
+        while let Ok(Some((id, _))) = self.transitions.receive_request() {
+            let from = self.machine.state();
+            let available_transitions = self
+                .machine
+                .available()
+                .into_iter()
+                .map(|(t, goal)| TransitionDescription {
+                    transition: TransitionMsg { id: t.id_from(from), label: t.label().into() },
+                    start_state: state_msg(from),
+                    goal_state: state_msg(goal),
+                })
+                .collect();
+            let _ = self.transitions.send_response(id, GetAvailableTransitionsResponse { available_transitions });
+        }
+        while let Ok(Some((id, _))) = self.states.receive_request() {
+            let all = [LifecycleState::Unconfigured, LifecycleState::Inactive, LifecycleState::Active, LifecycleState::Finalized];
+            let _ = self.states.send_response(id, GetAvailableStatesResponse { available_states: all.into_iter().map(state_msg).collect() });
+        }
+    }
+}
+
 /// `ros2 param set`s the parameter services accepted, for the node's loop.
 type ParamSets = std::sync::mpsc::Receiver<(String, ParamValue)>;
 
@@ -200,6 +362,7 @@ pub struct DdsInput {
     initial_in: Option<Subscription<PoseWithCovarianceStamped>>,
     fused: Option<FusedInput>,
     services: Option<Services>,
+    lifecycle: Option<LifecycleServers>,
     param_sets: ParamSets,
     clock: Option<Subscription<Clock>>,
     sim_time: Option<f64>,
@@ -348,7 +511,35 @@ impl DdsNode {
                         })
                     }
                 };
-                Some(DdsInput { tag_in, odom_in, initial_in, fused, services, param_sets, clock, sim_time: None, undecodable: Undecodable::default() })
+                let lifecycle = match settings.params.managed {
+                    false => None,
+                    true => {
+                        let base = if ns.is_empty() { format!("/{NODE_NAME}") } else { format!("{ns}/{NODE_NAME}") };
+                        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+                        let name = |n: &str| Name::new(&base, n).map_err(dds(n));
+                        let ty = |t: &str| ServiceTypeName::new("lifecycle_msgs", t);
+                        let mut l = LifecycleServers {
+                            machine: Lifecycle::new(),
+                            change: node.create_server(ServiceMapping::Enhanced, &name("change_state")?, &ty("ChangeState"), qos.clone(), qos.clone()).map_err(dds("change_state"))?,
+                            get: node.create_server(ServiceMapping::Enhanced, &name("get_state")?, &ty("GetState"), qos.clone(), qos.clone()).map_err(dds("get_state"))?,
+                            transitions: node
+                                .create_server(ServiceMapping::Enhanced, &name("get_available_transitions")?, &ty("GetAvailableTransitions"), qos.clone(), qos.clone())
+                                .map_err(dds("get_available_transitions"))?,
+                            states: node
+                                .create_server(ServiceMapping::Enhanced, &name("get_available_states")?, &ty("GetAvailableStates"), qos.clone(), qos.clone())
+                                .map_err(dds("get_available_states"))?,
+                            events: publisher(&mut node, &format!("{base}/transition_event"), reliable(10, Durability::Volatile))?,
+                        };
+                        if settings.params.autostart {
+                            // nav2's lifecycle_manager with autostart: configure, then activate.
+                            let mut ignored = Vec::new();
+                            l.take(Transition::Configure, &mut ignored);
+                            l.take(Transition::Activate, &mut ignored);
+                        }
+                        Some(l)
+                    }
+                };
+                Some(DdsInput { tag_in, odom_in, initial_in, fused, services, lifecycle, param_sets, clock, sim_time: None, undecodable: Undecodable::default() })
             }
         };
         let initialpose = match settings.supervisor {
@@ -456,6 +647,9 @@ impl Source for DdsInput {
 
     fn poll_commands(&mut self, commands: &mut Vec<Command>) -> Result<()> {
         commands.extend(self.param_sets.try_iter().take(MAX_TAKE_PER_POLL).map(|(n, v)| Command::SetParameter(n, v)));
+        if let Some(l) = &mut self.lifecycle {
+            l.poll(commands, &mut self.undecodable.services);
+        }
         let Some(s) = &self.services else { return Ok(()) };
         // Each call is answered once queued: the loop applies it before its next input.
         for _ in 0..MAX_TAKE_PER_POLL {

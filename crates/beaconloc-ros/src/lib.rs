@@ -10,6 +10,7 @@
 //! - [`map`]: a scenario's `map.yaml` (read by `beaconloc_io`) as a
 //!   `nav_msgs/OccupancyGrid`.
 //! - [`core`]: the node without transport (samples in, messages out).
+//! - [`lifecycle`]: the managed-node state machine.
 //! - [`fused`]: `localizer: fused`, the laser + BLE localizer as a drop-in
 //!   for nav2_amcl.
 //! - [`node`]: the loop (replay or live), topics and QoS, and the [`node::Sink`]s:
@@ -28,6 +29,7 @@ pub mod core;
 pub mod dds;
 mod error;
 pub mod fused;
+pub mod lifecycle;
 #[cfg(feature = "foxglove")]
 pub mod foxglove;
 pub mod map;

@@ -277,6 +277,9 @@ pub enum Command {
     /// A parameter set through the parameter services, already accepted
     /// by [`crate::params::NodeParams::check_live`].
     SetParameter(String, crate::params::ParamValue),
+    /// A lifecycle transition the node's [`crate::lifecycle::Lifecycle`]
+    /// took (managed nodes): its effect on the loop.
+    Lifecycle(crate::lifecycle::Transition),
 }
 
 /// Live input: whatever arrived since the last call.
@@ -359,6 +362,8 @@ pub struct RunReport {
     /// Commands applied: service calls and parameter sets (refused sets
     /// never reach the node: the parameter service answers them).
     pub commands: usize,
+    /// Inputs dropped while a managed node was not active.
+    pub inactive_inputs: usize,
     /// ... of which parameter sets the node could not apply (the reasons
     /// on stderr; the services' check passed, so none is expected).
     pub failed_commands: usize,
@@ -375,13 +380,24 @@ pub struct Node<'a> {
     amcl: Option<&'a mut dyn AmclSource>,
     amcl_buf: Vec<PoseWithCovarianceStamped>,
     keep_poses: bool,
+    /// Processing and publishing (a managed node outside `active`: neither).
+    active: bool,
+    /// A lifecycle shutdown ended the run.
+    finished: bool,
 }
 
 impl<'a> Node<'a> {
     /// A node publishing to `sinks`.
     pub fn new(core: NodeCore, sinks: Vec<&'a mut dyn Sink>) -> Node<'a> {
         let topics = TopicNames::new(core.settings());
-        Node { core, topics, sinks, report: RunReport::default(), amcl: None, amcl_buf: Vec::new(), keep_poses: false }
+        Node { core, topics, sinks, report: RunReport::default(), amcl: None, amcl_buf: Vec::new(), keep_poses: false, active: true, finished: false }
+    }
+
+    /// A managed node that starts unconfigured: nothing processed or
+    /// published until a lifecycle activate ([`Command::Lifecycle`]).
+    pub fn starting_inactive(mut self) -> Node<'a> {
+        self.active = false;
+        self
     }
 
     /// Keeps every estimate in [`RunReport::poses`] (for tests and short
@@ -424,6 +440,10 @@ impl<'a> Node<'a> {
     }
 
     fn send(&mut self, out: Out) -> Result<()> {
+        if !self.active {
+            // A managed node publishes nothing outside `active` (nav2's rule).
+            return Ok(());
+        }
         let topic = out.topic(&self.topics).to_string();
         for s in self.sinks.iter_mut() {
             s.send(&topic, &out)?;
@@ -597,6 +617,32 @@ impl<'a> Node<'a> {
                     eprintln!("parameter {name}: {e}");
                 }
             }
+            Command::Lifecycle(t) => {
+                use crate::lifecycle::Transition;
+                eprintln!("lifecycle: {}", t.label());
+                match t {
+                    // The localizer was built at start (a bad parameter or map stops the node before it joins DDS).
+                    Transition::Configure => {}
+                    Transition::Activate => {
+                        self.active = true;
+                        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
+                        if let Err(e) = self.publish_static(now) {
+                            eprintln!("lifecycle: publishing the static messages: {e}");
+                        }
+                    }
+                    Transition::Deactivate => self.active = false,
+                    Transition::Cleanup => {
+                        if let Err(e) = self.core.reset() {
+                            self.report.failed_commands += 1;
+                            eprintln!("lifecycle: cleanup: {e}");
+                        }
+                    }
+                    Transition::Shutdown => {
+                        self.active = false;
+                        self.finished = true;
+                    }
+                }
+            }
         }
     }
 
@@ -631,6 +677,31 @@ impl<'a> Node<'a> {
             source.poll_commands(&mut commands)?;
             for c in commands.drain(..) {
                 self.apply(c);
+            }
+            if self.finished {
+                break;
+            }
+            if !self.active {
+                // Not processing: what arrives is dropped, and counted.
+                self.report.inactive_inputs += tags.len() + odom.len() + pending.len();
+                pending.clear();
+                tags.clear();
+                odom.clear();
+                source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
+                self.report.inactive_inputs += scans.len();
+                scans.clear();
+                // The map and the mounts are kept (they are latched: they will not come again).
+                if let Some(f) = self.core.fused_mut() {
+                    for m in maps.drain(..) {
+                        f.push_map(&m);
+                    }
+                    for m in tf_static.drain(..) {
+                        f.push_tf_static(&m);
+                    }
+                }
+                let _ = clock(source);
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
             }
             source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
             if let Some(f) = self.core.fused_mut() {

@@ -199,6 +199,13 @@ pub struct NodeParams {
     pub ble_gate_cooldown_s: f64,
     /// Fused: fraction of AMCL's particles re-seeded when the gate fires.
     pub ble_reinit_fraction: f64,
+    /// A managed (lifecycle) node: it starts unconfigured and publishes
+    /// only while active, driven through `lifecycle_msgs` services (live
+    /// runs; a replay is always active).
+    pub managed: bool,
+    /// Managed: configure and activate at start, as nav2's
+    /// lifecycle_manager does with `autostart: true`.
+    pub autostart: bool,
 }
 
 /// nav2_amcl's `initial_pose` parameter group.
@@ -408,6 +415,8 @@ impl Default for NodeParams {
             ble_gate_hold_s: a.gate_hold_s,
             ble_gate_cooldown_s: a.gate_cooldown_s,
             ble_reinit_fraction: a.reinit_fraction,
+            managed: false,
+            autostart: true,
         }
     }
 }

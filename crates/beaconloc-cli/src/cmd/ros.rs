@@ -341,6 +341,16 @@ pub fn run(a: RosArgs) -> Result<()> {
     if let Some(src) = amcl.as_mut() {
         node = node.with_amcl_source(src);
     }
+    if settings.params.managed && replay.is_none() {
+        let ns = settings.namespace.as_str();
+        match settings.params.autostart {
+            true => eprintln!("managed node {ns}: configured and activated at start (autostart); lifecycle services {ns}/change_state, get_state, ..."),
+            false => {
+                eprintln!("managed node {ns}: unconfigured, publishing nothing until activated through {ns}/change_state");
+                node = node.starting_inactive();
+            }
+        }
+    }
     let duration = a.duration.map(Duration::from_secs_f64);
     match (&replay, input.as_mut()) {
         (Some(s), _) => {
@@ -440,6 +450,9 @@ fn summary(node: Node<'_>) -> beaconloc_ros::core::NodeStats {
     let report = node.into_report();
     if report.commands > 0 {
         eprintln!("{} service calls and parameter sets applied ({} parameter sets failed)", report.commands, report.failed_commands);
+    }
+    if report.inactive_inputs > 0 {
+        eprintln!("{} inputs dropped while the managed node was not active", report.inactive_inputs);
     }
     eprintln!(
         "{} poses; received {} location_tag ({} unknown beacons, {} other group), {} odometry ({} unusable); {} samples dropped by the localizer",

@@ -7,7 +7,10 @@ nav_msgs/Odometry and beaconloc_msgs/LocationTag for a robot parked at (2, 3)
 with the exact RSSI of the beacons' models, collects what the node publishes,
 and prints it as JSON.
 
-usage: dds_peer.py --fused BEACONLOC PARAMS.yaml BEACONS.csv SCENARIO START SPEED
+usage: dds_peer.py --lifecycle BEACONLOC PARAMS.yaml BEACONS.csv
+           (drive a managed node through its lifecycle services, feeding it
+           throughout; report what it published in each state)
+       dds_peer.py --fused BEACONLOC PARAMS.yaml BEACONS.csv SCENARIO START SPEED
            (stand in for the robot and nav2's map_server for `ros --scan` with
            `localizer: fused`: the map latched before the node starts, then
            the scenario's scans, odometry, tf and /clock from START (unix time)
@@ -295,6 +298,148 @@ class ListParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::List
 @dataclass
 class ListParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Response_"):
     result: ListParametersResult
+
+
+@dataclass
+class LcTransition(IdlStruct, typename="lifecycle_msgs::msg::dds_::Transition_"):
+    id: uint8
+    label: str
+
+
+@dataclass
+class LcState(IdlStruct, typename="lifecycle_msgs::msg::dds_::State_"):
+    id: uint8
+    label: str
+
+
+@dataclass
+class ChangeStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Request_"):
+    transition: LcTransition
+
+
+@dataclass
+class ChangeStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Response_"):
+    success: bool
+
+
+@dataclass
+class GetStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class GetStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Response_"):
+    current_state: LcState
+
+
+@dataclass
+class TransitionDescription(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionDescription_"):
+    transition: LcTransition
+    start_state: LcState
+    goal_state: LcState
+
+
+@dataclass
+class GetAvailableTransitionsRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Request_"):
+    structure_needs_at_least_one_member: uint8
+
+
+@dataclass
+class GetAvailableTransitionsResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Response_"):
+    available_transitions: sequence[TransitionDescription]
+
+
+@dataclass
+class TransitionEvent(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionEvent_"):
+    timestamp: uint64
+    transition: LcTransition
+    start_state: LcState
+    goal_state: LcState
+
+
+def lifecycle(exe, params, beacons):
+    """Drive a managed node (managed: true, autostart: false) as nav2's
+    lifecycle_manager would, feeding advertisements and odometry throughout:
+    report what it published in each state, the service answers and the
+    transition events."""
+    node = subprocess.Popen([exe, "ros", "--params", params, "--beacons", beacons, "--duration", "60"], stderr=subprocess.PIPE, text=True)
+    dp = DomainParticipant(0)
+    wq = Qos(RELIABLE, Policy.History.KeepLast(100), XCDR1)
+    rq = Qos(RELIABLE, Policy.History.KeepLast(1000), XCDR1)
+    latched = Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(10), XCDR1)
+    tag_w = DataWriter(dp, Topic(dp, "rt/beacon_localization/location_tag", LocationTag), qos=wq)
+    odom_w = DataWriter(dp, Topic(dp, "rt/odom", Odometry), qos=wq)
+    pose_r = DataReader(dp, Topic(dp, "rt/beacon_localization/bl_pose", PoseWithCovarianceStamped), qos=rq)
+    tfs_r = DataReader(dp, Topic(dp, "rt/tf_static", TFMessage), qos=latched)
+    event_r = DataReader(dp, Topic(dp, "rt/beacon_localization/transition_event", TransitionEvent), qos=rq)
+    change = ServiceClient(dp, "beacon_localization/change_state", ChangeStateRequest, ChangeStateResponse)
+    get = ServiceClient(dp, "beacon_localization/get_state", GetStateRequest, GetStateResponse)
+    avail = ServiceClient(dp, "beacon_localization/get_available_transitions", GetAvailableTransitionsRequest, GetAvailableTransitionsResponse)
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        if tag_w.get_matched_subscriptions() and odom_w.get_matched_subscriptions() and pose_r.get_matched_publications() and change.ready() and get.ready():
+            break
+        time.sleep(0.05)
+    else:
+        node.kill()
+        raise SystemExit("no DDS match with the node within 30 s: " + node.stderr.read())
+    poses, tf_static, events = [], [], []
+
+    def drain():
+        now = time.time()
+        poses.extend(now for p in pose_r.take(N=1000) if isinstance(p, PoseWithCovarianceStamped))
+        tf_static.extend(now for t in tfs_r.take(N=100) if isinstance(t, TFMessage))
+        events.extend([e.transition.id, e.transition.label, e.start_state.id, e.goal_state.id] for e in event_r.take(N=100) if isinstance(e, TransitionEvent))
+
+    def feed(seconds):
+        end = time.time() + seconds
+        while time.time() < end:
+            now = time.time()
+            stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
+            for b in BEACONS:
+                tag_w.write(LocationTag(header=Header(stamp=stamp, frame_id="base_link"), tag_id=b, group_id=7, rssi=rssi_at(b)))
+            stamp_o = Time(sec=stamp.sec, nanosec=stamp.nanosec + 1000 if stamp.nanosec < 999_000_000 else stamp.nanosec)
+            odom_w.write(odometry(stamp_o))
+            drain()
+            time.sleep(0.1)
+
+    def state():
+        return get.call(GetStateRequest(structure_needs_at_least_one_member=0)).current_state.id
+
+    def go(tid):
+        return change.call(ChangeStateRequest(transition=LcTransition(id=tid, label=""))).success
+
+    steps = {"initial_state": state()}
+    feed(1.5)
+    drain()
+    steps["poses_unconfigured"] = len(poses)
+    steps["activate_unconfigured"] = go(3)
+    steps["configure"] = go(1)
+    steps["state_after_configure"] = state()
+    feed(1.5)
+    steps["poses_inactive"] = len(poses)
+    steps["tf_static_inactive"] = len(tf_static)
+    steps["available_inactive"] = sorted(t.transition.label for t in avail.call(GetAvailableTransitionsRequest(structure_needs_at_least_one_member=0)).available_transitions)
+    steps["activate"] = go(3)
+    steps["state_after_activate"] = state()
+    n0 = len(poses)
+    feed(3.0)
+    steps["poses_active"] = len(poses) - n0
+    steps["tf_static_active"] = len(tf_static)
+    steps["deactivate"] = go(4)
+    t_off = time.time()
+    feed(2.0)
+    drain()
+    steps["poses_after_deactivate"] = sum(1 for t in poses if t > t_off + 0.5)
+    steps["cleanup"] = go(2)
+    steps["state_after_cleanup"] = state()
+    steps["shutdown"] = go(5)
+    try:
+        _, err = node.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        err = stop(node)
+    drain()
+    print(json.dumps({"node_exit": node.returncode, "node_stderr": err, "steps": steps, "events": events}))
 
 
 def param_value(v):
@@ -778,6 +923,8 @@ def fused(exe, params, beacons, scenario, start, speed):
 
 
 def main():
+    if sys.argv[1] == "--lifecycle":
+        return lifecycle(*sys.argv[2:5])
     if sys.argv[1] == "--fused":
         return fused(*sys.argv[2:8])
     if sys.argv[1] == "--scan-chain":
