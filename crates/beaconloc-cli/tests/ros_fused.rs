@@ -331,11 +331,13 @@ fn check_services(v: &serde_json::Value, t_last: f64) {
     let a = &s["after_initial_pose"];
     assert!(a.is_array(), "no amcl_pose after set_initial_pose: {s}");
     assert!((f(&a[1]) - 3.0).hypot(f(&a[2]) - 3.0) < 0.5, "{a}");
+    // After reinitialize_global_localization (and a forced update) a pose
+    // comes; where is up to one laser update of uniform particles, which
+    // may collapse the cloud anywhere, so the spread right after the reset
+    // is checked in the core (amcl_fused.rs, nav2_services_...).
     assert!(s["after_global"].is_array(), "no amcl_pose after reinitialize_global_localization: {s}");
-    // The clouds: tight around the set pose, then spread over the building.
+    // The cloud: tight around the set pose.
     let arrays = v["pose_arrays"].as_array().unwrap();
-    let spread_at = |t: f64| arrays.iter().find(|c| (f(&c[0]) - t).abs() < 1e-6).map(|c| f(&c[2]));
-    let (tight, global) = (spread_at(t_last + 1.0), spread_at(t_last + 2.0));
+    let tight = arrays.iter().find(|c| (f(&c[0]) - (t_last + 1.0)).abs() < 1e-6).map(|c| f(&c[2]));
     assert!(tight.is_some_and(|x| x < 0.5), "{tight:?}");
-    assert!(global.is_some_and(|x| x > 1.0), "{global:?}");
 }

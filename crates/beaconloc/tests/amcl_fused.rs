@@ -227,3 +227,35 @@ fn uniform_recovery_is_slow_or_wrong_ble_recovery_is_not() {
     assert_eq!(fused_right, 6);
     assert!(laser_right <= 3, "laser-only right in {laser_right} of 6");
 }
+
+/// The std of the particles' x, m.
+fn spread_x(p: &beaconloc::pf::Particles) -> f64 {
+    let n = p.len() as f64;
+    let m = p.x.iter().sum::<f64>() / n;
+    (p.x.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+#[test]
+fn nav2_services_reinitialize_globally_and_force_an_update_without_motion() {
+    let g = Arc::new(twin_rooms());
+    let spec = LaserSpec::urg_04lx();
+    let mut rng = seeded_rng(3);
+    let field = LikelihoodField::new(&g, LikelihoodFieldConfig::default()).unwrap();
+    let bs = beacons();
+    let models = vec![PathLossModel::new(-59.0, 2.0).unwrap(); bs.len()];
+    let start = Pose2::new(2.5, 2.0, 0.0);
+    let cfg = FusedConfig { initial_pose: Some((start, 0.1, 0.05)), ..FusedConfig::default() };
+    let mut loc = FusedLocalizer::new(g.clone(), field, BookOdometry::new(beaconloc::pf::motion::BOOK_ALPHA).unwrap(), &bs, &models, &LocateConfig::default(), cfg).unwrap();
+    loc.push_odom(OdomSample { t_s: 0.0, pose_in_odom: Pose2::new(0.0, 0.0, 0.0) });
+    assert!(loc.push_scan(&scan(&g, spec, start, 0.0, 0.02, &mut rng)).is_some(), "the first scan updates");
+    // Standing still: gated, unless an update is requested (once).
+    assert!(loc.push_scan(&scan(&g, spec, start, 0.2, 0.02, &mut rng)).is_none());
+    loc.request_update();
+    assert!(loc.push_scan(&scan(&g, spec, start, 0.4, 0.02, &mut rng)).is_some());
+    assert!(loc.push_scan(&scan(&g, spec, start, 0.6, 0.02, &mut rng)).is_none(), "one forced update per request");
+    assert!(spread_x(loc.particles()) < 0.3);
+    // Global: every particle anew over the free space of both rooms.
+    loc.reinitialize_global();
+    assert_eq!(loc.particles().len(), AmclConfig::default().max_particles);
+    assert!(spread_x(loc.particles()) > 1.0, "{}", spread_x(loc.particles()));
+}

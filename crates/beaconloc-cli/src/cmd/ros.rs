@@ -441,9 +441,10 @@ fn summary(node: Node<'_>) -> beaconloc_ros::core::NodeStats {
         );
         if let Some(l) = f.localizer() {
             let st = l.stats();
+            let ble_dropped = l.ble_stats().map_or(0, |b| b.dropped_samples);
             eprintln!(
-                "fused: {} injections ({} particles), {} re-initializations from the BLE posterior ({} particles)",
-                st.collapse_injections, st.injected_particles, st.reinits, st.reinit_particles
+                "fused: {} injections ({} particles), {} re-initializations from the BLE posterior ({} particles); {} gated scans, {} skipped (bad or out of order), {} odometry samples and {} BLE samples dropped (out of order)",
+                st.collapse_injections, st.injected_particles, st.reinits, st.reinit_particles, st.gated_scans, st.skipped_scans, st.dropped_odometry, ble_dropped
             );
         }
     }
