@@ -280,6 +280,61 @@ impl LifecycleServers {
     }
 }
 
+impl Services {
+    /// nav2_amcl's three services under `ns`.
+    fn create(node: &mut ros2_client::Node, ns: &str) -> Result<Services> {
+        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        let server = |name: &str, pkg: &str, ty: &str| {
+            let n = Name::new(ns, name).map_err(dds(name))?;
+            Ok::<_, NodeError>((n, ServiceTypeName::new(pkg, ty)))
+        };
+        let (r, rt) = server("reinitialize_global_localization", "std_srvs", "Empty")?;
+        let (m, mt) = server("request_nomotion_update", "std_srvs", "Empty")?;
+        let (i, it) = server("set_initial_pose", "nav2_msgs", "SetInitialPose")?;
+        Ok(Services {
+            reinit: node.create_server(ServiceMapping::Enhanced, &r, &rt, qos.clone(), qos.clone()).map_err(dds("reinitialize_global_localization"))?,
+            nomotion: node.create_server(ServiceMapping::Enhanced, &m, &mt, qos.clone(), qos.clone()).map_err(dds("request_nomotion_update"))?,
+            initial: node.create_server(ServiceMapping::Enhanced, &i, &it, qos.clone(), qos).map_err(dds("set_initial_pose"))?,
+        })
+    }
+}
+
+impl LifecycleServers {
+    /// The lifecycle services of the node under `ns` (unconfigured; with
+    /// `autostart` configured and activated at once, as nav2's
+    /// lifecycle_manager does).
+    fn create(node: &mut ros2_client::Node, ns: &str, autostart: bool) -> Result<LifecycleServers> {
+        let base = if ns.is_empty() { format!("/{NODE_NAME}") } else { format!("{ns}/{NODE_NAME}") };
+        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+        let name = |n: &str| Name::new(&base, n).map_err(dds(n));
+        let ty = |t: &str| ServiceTypeName::new("lifecycle_msgs", t);
+        let server = |n: &str, t: &str| {
+            let name = name(n)?;
+            Ok::<_, NodeError>((name, ty(t)))
+        };
+        let (c, ct) = server("change_state", "ChangeState")?;
+        let (g, gt) = server("get_state", "GetState")?;
+        let (tr, trt) = server("get_available_transitions", "GetAvailableTransitions")?;
+        let (st, stt) = server("get_available_states", "GetAvailableStates")?;
+        let topic = Name::parse(&format!("{base}/transition_event")).map_err(dds("transition_event"))?;
+        let t = node.create_topic(&topic, type_name::<TransitionEvent>(), &reliable(10, Durability::Volatile)).map_err(dds("transition_event"))?;
+        let mut l = LifecycleServers {
+            machine: Lifecycle::new(),
+            change: node.create_server(ServiceMapping::Enhanced, &c, &ct, qos.clone(), qos.clone()).map_err(dds("change_state"))?,
+            get: node.create_server(ServiceMapping::Enhanced, &g, &gt, qos.clone(), qos.clone()).map_err(dds("get_state"))?,
+            transitions: node.create_server(ServiceMapping::Enhanced, &tr, &trt, qos.clone(), qos.clone()).map_err(dds("get_available_transitions"))?,
+            states: node.create_server(ServiceMapping::Enhanced, &st, &stt, qos.clone(), qos).map_err(dds("get_available_states"))?,
+            events: node.create_publisher(&t, None).map_err(dds("transition_event"))?,
+        };
+        if autostart {
+            let mut ignored = Vec::new();
+            l.take(Transition::Configure, &mut ignored);
+            l.take(Transition::Activate, &mut ignored);
+        }
+        Ok(l)
+    }
+}
+
 /// `ros2 param set`s the parameter services accepted, for the node's loop.
 type ParamSets = std::sync::mpsc::Receiver<(String, ParamValue)>;
 
@@ -322,11 +377,16 @@ fn node_options(settings: &Settings, live: bool, tx: std::sync::mpsc::Sender<(St
     let check = current.clone();
     let tx = std::sync::Mutex::new(tx);
     o.parameter_validator(Box::new(move |name, value| {
+        let v = from_ros(value).ok_or_else(|| format!("`{name}`: a value of a type this node has no parameter of"))?;
+        let params = check.lock().map_err(|_| "parameter state poisoned".to_string())?;
+        if params.value_of(name).as_ref() == Some(&v) {
+            // Declaring it, or setting the value it has: nothing changes.
+            return Ok(());
+        }
         if !live {
             return Err("a replay takes no parameter changes".into());
         }
-        let v = from_ros(value).ok_or_else(|| format!("`{name}`: a value of a type this node has no parameter of"))?;
-        check.lock().map_err(|_| "parameter state poisoned".to_string())?.check_live(name, &v)
+        params.check_live(name, &v)
     }))
     .parameter_set_action(Box::new(move |name, value| {
         let v = from_ros(value).ok_or_else(|| format!("`{name}`: unsupported type"))?;
@@ -494,50 +554,11 @@ impl DdsNode {
                 };
                 let services = match &settings.fused {
                     None => None,
-                    Some(_) => {
-                        let ns = if ns.is_empty() { "/" } else { ns };
-                        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
-                        let server = |name: &str, pkg: &str, ty: &str| {
-                            let n = Name::new(ns, name).map_err(dds(name))?;
-                            Ok::<_, NodeError>((n, ServiceTypeName::new(pkg, ty)))
-                        };
-                        let (r, rt) = server("reinitialize_global_localization", "std_srvs", "Empty")?;
-                        let (m, mt) = server("request_nomotion_update", "std_srvs", "Empty")?;
-                        let (i, it) = server("set_initial_pose", "nav2_msgs", "SetInitialPose")?;
-                        Some(Services {
-                            reinit: node.create_server(ServiceMapping::Enhanced, &r, &rt, qos.clone(), qos.clone()).map_err(dds("reinitialize_global_localization"))?,
-                            nomotion: node.create_server(ServiceMapping::Enhanced, &m, &mt, qos.clone(), qos.clone()).map_err(dds("request_nomotion_update"))?,
-                            initial: node.create_server(ServiceMapping::Enhanced, &i, &it, qos.clone(), qos).map_err(dds("set_initial_pose"))?,
-                        })
-                    }
+                    Some(_) => Some(Services::create(&mut node, if ns.is_empty() { "/" } else { ns })?),
                 };
                 let lifecycle = match settings.params.managed {
                     false => None,
-                    true => {
-                        let base = if ns.is_empty() { format!("/{NODE_NAME}") } else { format!("{ns}/{NODE_NAME}") };
-                        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
-                        let name = |n: &str| Name::new(&base, n).map_err(dds(n));
-                        let ty = |t: &str| ServiceTypeName::new("lifecycle_msgs", t);
-                        let mut l = LifecycleServers {
-                            machine: Lifecycle::new(),
-                            change: node.create_server(ServiceMapping::Enhanced, &name("change_state")?, &ty("ChangeState"), qos.clone(), qos.clone()).map_err(dds("change_state"))?,
-                            get: node.create_server(ServiceMapping::Enhanced, &name("get_state")?, &ty("GetState"), qos.clone(), qos.clone()).map_err(dds("get_state"))?,
-                            transitions: node
-                                .create_server(ServiceMapping::Enhanced, &name("get_available_transitions")?, &ty("GetAvailableTransitions"), qos.clone(), qos.clone())
-                                .map_err(dds("get_available_transitions"))?,
-                            states: node
-                                .create_server(ServiceMapping::Enhanced, &name("get_available_states")?, &ty("GetAvailableStates"), qos.clone(), qos.clone())
-                                .map_err(dds("get_available_states"))?,
-                            events: publisher(&mut node, &format!("{base}/transition_event"), reliable(10, Durability::Volatile))?,
-                        };
-                        if settings.params.autostart {
-                            // nav2's lifecycle_manager with autostart: configure, then activate.
-                            let mut ignored = Vec::new();
-                            l.take(Transition::Configure, &mut ignored);
-                            l.take(Transition::Activate, &mut ignored);
-                        }
-                        Some(l)
-                    }
+                    true => Some(LifecycleServers::create(&mut node, ns, settings.params.autostart)?),
                 };
                 Some(DdsInput { tag_in, odom_in, initial_in, fused, services, lifecycle, param_sets, clock, sim_time: None, undecodable: Undecodable::default() })
             }

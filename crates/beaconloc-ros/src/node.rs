@@ -594,6 +594,21 @@ impl<'a> Node<'a> {
         self.publish_estimates(&mut est)
     }
 
+    /// Received maps and static transforms into the fused localizer.
+    fn take_latched(&mut self, maps: &mut Vec<OccupancyGrid>, tf_static: &mut Vec<TFMessage>) {
+        let Some(f) = self.core.fused_mut() else {
+            maps.clear();
+            tf_static.clear();
+            return;
+        };
+        for m in maps.drain(..) {
+            f.push_map(&m);
+        }
+        for m in tf_static.drain(..) {
+            f.push_tf_static(&m);
+        }
+    }
+
     /// Applies a command when it arrives.
     fn apply(&mut self, c: Command) {
         self.report.commands += 1;
@@ -681,37 +696,20 @@ impl<'a> Node<'a> {
             if self.finished {
                 break;
             }
+            source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
+            // The map and the mounts apply when they arrive, active or not
+            // (they are latched: they will not come again).
+            self.take_latched(&mut maps, &mut tf_static);
             if !self.active {
                 // Not processing: what arrives is dropped, and counted.
-                self.report.inactive_inputs += tags.len() + odom.len() + pending.len();
-                pending.clear();
+                self.report.inactive_inputs += tags.len() + odom.len() + pending.len() + scans.len();
                 tags.clear();
                 odom.clear();
-                source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
-                self.report.inactive_inputs += scans.len();
+                pending.clear();
                 scans.clear();
-                // The map and the mounts are kept (they are latched: they will not come again).
-                if let Some(f) = self.core.fused_mut() {
-                    for m in maps.drain(..) {
-                        f.push_map(&m);
-                    }
-                    for m in tf_static.drain(..) {
-                        f.push_tf_static(&m);
-                    }
-                }
                 let _ = clock(source);
                 std::thread::sleep(Duration::from_millis(10));
                 continue;
-            }
-            source.poll_fused(&mut scans, &mut maps, &mut tf_static)?;
-            if let Some(f) = self.core.fused_mut() {
-                // The map and the mounts apply when they arrive.
-                for m in maps.drain(..) {
-                    f.push_map(&m);
-                }
-                for m in tf_static.drain(..) {
-                    f.push_tf_static(&m);
-                }
             }
             let now = clock(source);
             if sim && source.publishes_tags() {
