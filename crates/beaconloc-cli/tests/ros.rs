@@ -20,14 +20,7 @@ use beaconloc_bag::read::Bag;
 
 
 fn python() -> Option<PathBuf> {
-    match std::env::var_os("BEACONLOC_ROS_PYTHON") {
-        Some(p) => Some(PathBuf::from(p)),
-        None => {
-            assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but BEACONLOC_ROS_PYTHON is not set");
-            eprintln!("skipped: BEACONLOC_ROS_PYTHON is not set (a venv with cyclonedds)");
-            None
-        }
-    }
+    common::ros_python()
 }
 
 fn poses_csv(path: &Path) -> Vec<(f64, f64, f64)> {
@@ -706,6 +699,9 @@ fn the_bringup_package_parameters_load_and_its_launch_file_starts_a_valid_comman
     let bringup = root.join("ros/beaconloc_bringup");
     let params = bringup.join("config/robot.yaml");
     beaconloc_ros::params::NodeParams::from_yaml_file(&params).unwrap().validate().unwrap();
+    // The nav2_amcl drop-in's parameters: fused, managed, odometry from tf.
+    let fused = beaconloc_ros::params::NodeParams::from_yaml_file(&bringup.join("config/fused.yaml")).unwrap().validate().unwrap();
+    assert!(fused.fused.is_some() && fused.params.managed && fused.params.odom_source == "tf");
     let launch = bringup.join("launch/beaconloc.launch.py");
     let beacons = root.join("examples/example-scenario/beacons.csv");
     for (scan, want_scan) in [("false", false), ("true", true)] {

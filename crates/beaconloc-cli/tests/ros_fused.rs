@@ -20,14 +20,7 @@ use std::process::Command;
 const KIDNAP_T_S: f64 = 90.0;
 
 fn python() -> Option<PathBuf> {
-    match std::env::var_os("BEACONLOC_ROS_PYTHON") {
-        Some(p) => Some(PathBuf::from(p)),
-        None => {
-            assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but BEACONLOC_ROS_PYTHON is not set");
-            eprintln!("skipped: BEACONLOC_ROS_PYTHON is not set (a venv with cyclonedds)");
-            None
-        }
-    }
+    common::ros_python()
 }
 
 fn simulate(dir: &Path) -> PathBuf {
@@ -97,6 +90,7 @@ fn bad_fused_parameters_are_usage_errors_naming_them() {
     std::fs::write(&beacons, "id,x,y\nA,0,0\nB,5,0\nC,0,5\n").unwrap();
     for (yaml, says) in [
         ("localizer: amcl", "localizer"),
+        ("odom_source: wheels", "odom_source"),
         ("localizer: fused\n    supervise: true", "supervise"),
         ("localizer: fused\n    laser_model_type: likelihood_field_prob", "laser_model_type"),
         ("localizer: fused\n    min_particles: 3000", "min_particles"),
@@ -200,7 +194,8 @@ fn live_over_dds_the_fused_node_tracks_and_recovers_from_the_kidnapping() {
     let median = offline_median_recovery(&k, d);
     let m = d.join("m");
     let ids = with_mac_ids(&k, &m);
-    let p = params(d, &k, &m, "    use_sim_time: true\n    group_id: 7\n    tick_latency_s: 0.8\n");
+    // Odometry from /tf, as nav2_amcl reads it (the peer publishes /odom too; it is not subscribed).
+    let p = params(d, &k, &m, "    use_sim_time: true\n    group_id: 7\n    tick_latency_s: 0.8\n    odom_source: tf\n");
     let s = beaconloc_io::read_scenario(&m).unwrap().0;
     assert!(s.rssi.iter().all(|r| r.rssi_dbm.fract() == 0.0), "BlueZ reports whole dBm; the simulator must too");
 

@@ -414,11 +414,51 @@ pub enum InputMode {
     Scan,
 }
 
+/// Takes the requests `server` holds (at most [`MAX_TAKE_PER_POLL`]), each
+/// as the command `f` makes of it, and answers each with an empty response;
+/// counts requests that do not decode in `bad`.
+fn serve<Req: ros2_client::Message + Clone + 'static>(
+    server: &Server<Req, EmptyMessage>,
+    commands: &mut Vec<Command>,
+    bad: &mut usize,
+    f: impl Fn(Req) -> Command,
+) {
+    for _ in 0..MAX_TAKE_PER_POLL {
+        match server.receive_request() {
+            Ok(Some((id, r))) => {
+                commands.push(f(r));
+                let _ = server.send_response(id, EmptyMessage::default());
+            }
+            Ok(None) => break,
+            Err(_) => *bad += 1,
+        }
+    }
+}
+
+/// Where live odometry comes from (`odom_source`).
+enum OdomInput {
+    /// `nav_msgs/Odometry` on the odometry topic.
+    Topic(Subscription<Odometry>),
+    /// The `parent` -> `child` (odom -> base_link) transform on `/tf`.
+    Tf { sub: Subscription<TFMessage>, parent: String, child: String },
+}
+
+/// An odom -> base_link transform as the `nav_msgs/Odometry` it stands for
+/// (pose only).
+fn odometry_of_tf(t: &beaconloc_bag::msg::geometry_msgs::TransformStamped) -> Odometry {
+    let mut o = Odometry { header: t.header.clone(), child_frame_id: t.child_frame_id.clone(), ..Default::default() };
+    o.pose.pose.position.x = t.transform.translation.x;
+    o.pose.pose.position.y = t.transform.translation.y;
+    o.pose.pose.position.z = t.transform.translation.z;
+    o.pose.pose.orientation = t.transform.rotation;
+    o
+}
+
 /// The live node's subscriptions: `location_tag` (unless the node scans)
 /// and odometry.
 pub struct DdsInput {
     tag_in: Option<Subscription<LocationTag>>,
-    odom_in: Subscription<Odometry>,
+    odom_in: OdomInput,
     initial_in: Option<Subscription<PoseWithCovarianceStamped>>,
     fused: Option<FusedInput>,
     services: Option<Services>,
@@ -529,7 +569,14 @@ impl DdsNode {
                     InputMode::Subscribe => Some(subscription(&mut node, &topics.location_tag, best_effort(100))?),
                     _ => None,
                 };
-                let odom_in = subscription(&mut node, &topics.odom, best_effort(50))?;
+                let odom_in = match settings.params.odom_source.as_str() {
+                    "tf" => OdomInput::Tf {
+                        sub: subscription(&mut node, &topics.tf, best_effort(100))?,
+                        parent: settings.params.odom_frame.clone(),
+                        child: settings.params.base_frame.clone(),
+                    },
+                    _ => OdomInput::Topic(subscription(&mut node, &topics.odom, best_effort(50))?),
+                };
                 // The supervisor publishes /initialpose for AMCL; it must not read its own.
                 let initial_in = match settings.supervisor {
                     None => Some(subscription(&mut node, &topics.initialpose, best_effort(10))?),
@@ -644,7 +691,18 @@ impl Source for DdsInput {
         if let Some(sub) = &self.tag_in {
             take_all(sub, tags, &mut self.undecodable.location_tag);
         }
-        take_all(&self.odom_in, odom, &mut self.undecodable.odom);
+        match &self.odom_in {
+            OdomInput::Topic(sub) => take_all(sub, odom, &mut self.undecodable.odom),
+            OdomInput::Tf { sub, parent, child } => {
+                let mut tfs = Vec::new();
+                take_all(sub, &mut tfs, &mut self.undecodable.odom);
+                // odom -> base_link transforms as odometry poses (others, such as our own map -> odom, are not odometry).
+                let ours = |t: &&beaconloc_bag::msg::geometry_msgs::TransformStamped| {
+                    t.header.frame_id.trim_start_matches('/') == parent && t.child_frame_id.trim_start_matches('/') == child
+                };
+                odom.extend(tfs.iter().flat_map(|m| m.transforms.iter().filter(ours)).map(odometry_of_tf));
+            }
+        }
         Ok(())
     }
 
@@ -673,36 +731,10 @@ impl Source for DdsInput {
         }
         let Some(s) = &self.services else { return Ok(()) };
         // Each call is answered once queued: the loop applies it before its next input.
-        for _ in 0..MAX_TAKE_PER_POLL {
-            match s.reinit.receive_request() {
-                Ok(Some((id, _))) => {
-                    commands.push(Command::ReinitializeGlobal);
-                    let _ = s.reinit.send_response(id, EmptyMessage::default());
-                }
-                Ok(None) => break,
-                Err(_) => self.undecodable.services += 1,
-            }
-        }
-        for _ in 0..MAX_TAKE_PER_POLL {
-            match s.nomotion.receive_request() {
-                Ok(Some((id, _))) => {
-                    commands.push(Command::NomotionUpdate);
-                    let _ = s.nomotion.send_response(id, EmptyMessage::default());
-                }
-                Ok(None) => break,
-                Err(_) => self.undecodable.services += 1,
-            }
-        }
-        for _ in 0..MAX_TAKE_PER_POLL {
-            match s.initial.receive_request() {
-                Ok(Some((id, r))) => {
-                    commands.push(Command::SetInitialPose(Box::new(r.pose)));
-                    let _ = s.initial.send_response(id, EmptyMessage::default());
-                }
-                Ok(None) => break,
-                Err(_) => self.undecodable.services += 1,
-            }
-        }
+        let bad = &mut self.undecodable.services;
+        serve(&s.reinit, commands, bad, |_| Command::ReinitializeGlobal);
+        serve(&s.nomotion, commands, bad, |_| Command::NomotionUpdate);
+        serve(&s.initial, commands, bad, |r| Command::SetInitialPose(Box::new(r.pose)));
         Ok(())
     }
 

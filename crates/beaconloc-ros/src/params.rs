@@ -99,6 +99,10 @@ pub struct NodeParams {
     pub use_odometry: bool,
     /// Odometry topic, relative to `/<robot>` unless absolute.
     pub odom_topic: String,
+    /// Where live odometry comes from: `topic` (`nav_msgs/Odometry` on
+    /// `odom_topic`) or `tf` (the `odom_frame` -> `base_frame` transform on
+    /// `/tf`, as nav2_amcl reads it).
+    pub odom_source: String,
     /// Live input: the clock is held this far behind the wall clock so
     /// late advertisements still reach their tick, s.
     pub tick_latency_s: f64,
@@ -372,6 +376,7 @@ impl Default for NodeParams {
             seed: d.pf.seed as i64,
             use_odometry: true,
             odom_topic: "odom".into(),
+            odom_source: "topic".into(),
             tick_latency_s: 0.2,
             fallback_sigma_m: 1.0,
             map_file: String::new(),
@@ -606,6 +611,9 @@ impl NodeParams {
             }
         };
         let odom_topic = absolute("odom_topic", &self.odom_topic)?;
+        if !["topic", "tf"].contains(&self.odom_source.as_str()) {
+            return Err(bad("odom_source", &self.odom_source, "`topic` (nav_msgs/Odometry on odom_topic) or `tf` (odom_frame -> base_frame on /tf)"));
+        }
         let amcl_pose_topic = absolute("amcl_pose_topic", &self.amcl_pose_topic)?;
         let initialpose_topic = absolute("initialpose_topic", &self.initialpose_topic)?;
         let supervisor = self.supervise.then_some(self.supervisor_config()?);

@@ -5,7 +5,8 @@
 
 Arguments:
   beacons_file  beacons.csv with the beacons' ids, positions and models (required)
-  params_file   ROS 2 parameter file (default: this package's config/robot.yaml)
+  params_file   ROS 2 parameter file (default: this package's config/robot.yaml;
+                config/fused.yaml puts beaconloc in nav2_amcl's place)
   scan          true: scan BLE here with BlueZ and publish location_tag;
                 false: subscribe location_tag from another node (default)
   adapter       Bluetooth adapter for scan:=true (default: hci0)

@@ -246,10 +246,14 @@ impl Transports {
 /// What the node will do, to stderr.
 fn banner(settings: &Settings, core: &NodeCore, topics: &TopicNames, t: &Transports, live: bool, scan: bool) {
     eprintln!("node {} ({}, filter {}), publishing {}, {}, {}, /tf, /tf_static", settings.namespace, core.locator().name(), settings.config.filter, topics.pose, topics.distances, topics.markers);
+    let odom = match settings.params.odom_source.as_str() {
+        "tf" => format!("{} -> {} on {} (odometry)", settings.params.odom_frame, settings.params.base_frame, topics.tf),
+        _ => format!("{} (nav_msgs/Odometry)", topics.odom),
+    };
     if live && scan {
-        eprintln!("scanning BLE here, publishing {} (beaconloc_msgs/LocationTag); subscribed: {} (nav_msgs/Odometry)", topics.location_tag, topics.odom);
+        eprintln!("scanning BLE here, publishing {} (beaconloc_msgs/LocationTag); subscribed: {odom}", topics.location_tag);
     } else if live {
-        eprintln!("subscribed: {} (beaconloc_msgs/LocationTag), {} (nav_msgs/Odometry), {} (geometry_msgs/PoseWithCovarianceStamped)", topics.location_tag, topics.odom, topics.initialpose);
+        eprintln!("subscribed: {} (beaconloc_msgs/LocationTag), {odom}, {} (geometry_msgs/PoseWithCovarianceStamped)", topics.location_tag, topics.initialpose);
     }
     if let Some(f) = &t.fox {
         eprintln!("foxglove: ws://127.0.0.1:{}", f.port());

@@ -46,3 +46,17 @@ pub fn example() -> PathBuf {
     assert!(p.join("beacons.csv").exists(), "{} is missing: the tests need ../shared beside the checkout", p.display());
     p
 }
+
+/// The Python with Cyclone DDS for the ROS 2 peer (`BEACONLOC_ROS_PYTHON`);
+/// `None` (the test skips) when unset, except under CI=true, where it
+/// must be set.
+pub fn ros_python() -> Option<PathBuf> {
+    match std::env::var_os("BEACONLOC_ROS_PYTHON") {
+        Some(p) => Some(PathBuf::from(p)),
+        None => {
+            assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but BEACONLOC_ROS_PYTHON is not set");
+            eprintln!("skipped: BEACONLOC_ROS_PYTHON is not set (a venv with cyclonedds)");
+            None
+        }
+    }
+}

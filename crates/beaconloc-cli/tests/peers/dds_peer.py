@@ -798,7 +798,9 @@ def fused(exe, params, beacons, scenario, start, speed):
     poses_r = DataReader(dp, Topic(dp, "rt/particlecloud", PoseArray), qos=rq)
     deadline = time.time() + 30
     while time.time() < deadline:
-        if (scan_w.get_matched_subscriptions() and odom_w.get_matched_subscriptions() and clock_w.get_matched_subscriptions()
+        # Odometry: /odom, or odom -> base_link on /tf (odom_source: tf).
+        odom_matched = odom_w.get_matched_subscriptions() or tf_w.get_matched_subscriptions()
+        if (scan_w.get_matched_subscriptions() and odom_matched and clock_w.get_matched_subscriptions()
                 and amcl_r.get_matched_publications() and map_w.get_matched_subscriptions()):
             break
         time.sleep(0.05)
