@@ -611,9 +611,7 @@ impl NodeParams {
             }
         };
         let odom_topic = absolute("odom_topic", &self.odom_topic)?;
-        if !["topic", "tf"].contains(&self.odom_source.as_str()) {
-            return Err(bad("odom_source", &self.odom_source, "`topic` (nav_msgs/Odometry on odom_topic) or `tf` (odom_frame -> base_frame on /tf)"));
-        }
+        self.check_odom_source()?;
         let amcl_pose_topic = absolute("amcl_pose_topic", &self.amcl_pose_topic)?;
         let initialpose_topic = absolute("initialpose_topic", &self.initialpose_topic)?;
         let supervisor = self.supervise.then_some(self.supervisor_config()?);
@@ -665,12 +663,11 @@ impl NodeParams {
         config.pf.likelihood = likelihood;
         let fused = match self.localizer.as_str() {
             "ble" => None,
+            // The fused localizer is the laser localizer: it needs no supervisor.
+            "fused" if self.supervise => return Err(bad("supervise", true, "not with `localizer: fused`, which is the laser localizer (`localizer: ble` to supervise another AMCL)")),
             "fused" => Some(self.fused_settings()?),
             other => return Err(bad("localizer", other, "`ble` or `fused`")),
         };
-        if fused.is_some() && self.supervise {
-            return Err(bad("supervise", true, "the fused localizer is the laser localizer: it needs no supervisor (`localizer: ble` to supervise another AMCL)"));
-        }
         if fused.is_none() {
             // The gate of the filter that publishes (see the parameter's docs).
             config.pf.gate.min_trans_m = self.update_min_d.unwrap_or(config.pf.gate.min_trans_m);
@@ -696,6 +693,14 @@ impl NodeParams {
             scan_topic: absolute("scan_topic", &self.scan_topic)?,
             map_topic: absolute("map_topic", &self.map_topic)?,
         })
+    }
+
+    /// `odom_source`: `topic` or `tf`.
+    fn check_odom_source(&self) -> Result<()> {
+        match self.odom_source.as_str() {
+            "topic" | "tf" => Ok(()),
+            other => Err(bad("odom_source", other, "`topic` (nav_msgs/Odometry on odom_topic) or `tf` (odom_frame -> base_frame on /tf)")),
+        }
     }
 
     /// The `localizer: fused` parameters, checked.
