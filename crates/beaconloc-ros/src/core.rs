@@ -98,6 +98,15 @@ pub struct NodeStats {
 }
 
 
+/// map -> odom of a robot at `map_from_base` whose odometry reads
+/// `odom_from_base`: map_from_base * inverse(odom_from_base).
+pub fn map_from_odom(map_from_base: Pose2, odom_from_base: Pose2) -> Pose2 {
+    let yaw = beaconloc::wrap_angle(map_from_base.theta - odom_from_base.theta);
+    let (s, c) = yaw.sin_cos();
+    let o = odom_from_base;
+    Pose2::new(map_from_base.x - (c * o.x - s * o.y), map_from_base.y - (s * o.x + c * o.y), yaw)
+}
+
 /// The node's state: the localizer and what the messages need.
 pub struct NodeCore {
     settings: Settings,
@@ -497,12 +506,7 @@ impl NodeCore {
             let theta = theta?;
             // The odometry sample the estimate was made at (or the last before it).
             let o = self.odom.iter().rev().find(|o| o.t_s <= e.t_s + 1e-9)?.pose_in_odom;
-            // map_from_odom = map_from_base * inverse(odom_from_base)
-            let yaw = beaconloc::wrap_angle(theta - o.theta);
-            let (s, c) = yaw.sin_cos();
-            let x = e.x_m - (c * o.x - s * o.y);
-            let y = e.y_m - (s * o.x + c * o.y);
-            (p.odom_frame.clone(), Pose2::new(x, y, yaw))
+            (p.odom_frame.clone(), map_from_odom(Pose2::new(e.x_m, e.y_m, theta), o))
         } else {
             (p.base_frame.clone(), Pose2::new(e.x_m, e.y_m, theta.unwrap_or(0.0)))
         };

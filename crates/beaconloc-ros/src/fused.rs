@@ -345,15 +345,12 @@ impl FusedCore {
     pub fn tf_msg(&self, e: &PoseEstimate) -> Option<TFMessage> {
         let theta = e.theta_rad?;
         let o = self.odom.iter().rev().find(|o| o.t_s <= e.t_s + 1e-9).map_or(Pose2::new(0.0, 0.0, 0.0), |o| o.pose_in_odom);
-        // map_from_odom = map_from_base * inverse(odom_from_base)
-        let yaw = beaconloc::wrap_angle(theta - o.theta);
-        let (s, c) = yaw.sin_cos();
-        let (x, y) = (e.x_m - (c * o.x - s * o.y), e.y_m - (s * o.x + c * o.y));
+        let t = crate::core::map_from_odom(Pose2::new(e.x_m, e.y_m, theta), o);
         Some(TFMessage {
             transforms: vec![TransformStamped {
                 header: self.header(e.t_s + self.settings.transform_tolerance_s),
                 child_frame_id: self.odom_frame.clone(),
-                transform: Transform { translation: Vector3 { x, y, z: 0.0 }, rotation: Quaternion::from_yaw(yaw) },
+                transform: Transform { translation: Vector3 { x: t.x, y: t.y, z: 0.0 }, rotation: Quaternion::from_yaw(t.theta) },
             }],
         })
     }
